@@ -1,0 +1,1 @@
+"""lerobot_matt.dataset_builders: expert planners and the LeRobotDataset builder."""

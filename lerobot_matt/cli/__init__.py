@@ -1,0 +1,1 @@
+"""The ``lerobot-matt`` command line: one module per subcommand."""
