@@ -1,0 +1,218 @@
+"""``build_dataset(config)``: expert rollouts in worker processes, written in order by one writer.
+
+Workers (``multiprocessing``, fork on Linux) each build their own env and experts, generate whole
+episodes and compute their LeRobot statistics; the parent writes them strictly in plan order through
+``DatasetStore`` (LeRobot's ``add_frame`` -> ``save_episode`` -> ``finalize``), with at most two
+episodes per worker in flight so memory stays bounded.
+"""
+
+from __future__ import annotations
+
+import collections
+import multiprocessing as mp
+import signal
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from multiprocessing.pool import AsyncResult, Pool
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.dataset_builders.episode import EpisodeRecord, with_stats
+from lerobot_matt.dataset_builders.features import dataset_features
+from lerobot_matt.dataset_builders.plan import EpisodeSpec, make_plan
+from lerobot_matt.dataset_builders.provenance import build_metadata
+from lerobot_matt.dataset_builders.store import DatasetStore, read_build_meta
+
+DEFAULT_SLOTS = 6
+
+
+class BuildInterrupted(RuntimeError):
+    """Ctrl-C: the episodes written so far are committed; ``--resume`` continues."""
+
+
+@dataclass
+class BuildSummary:
+    root: Path
+    repo_id: str
+    episodes: int
+    frames: int
+    new_episodes: int
+    new_frames: int
+    seconds: float
+    bytes_on_disk: int
+    per_expert_and_map: dict[tuple[str, str], int] = field(default_factory=dict)
+
+    @property
+    def frames_per_s(self) -> float:
+        return self.new_frames / self.seconds if self.seconds > 0 else 0.0
+
+    def format(self) -> str:
+        lines = [
+            f"dataset {self.repo_id} in {self.root}",
+            f"  episodes {self.episodes} ({self.new_episodes} new), frames {self.frames} ({self.new_frames} new)",
+            f"  size on disk {self.bytes_on_disk / 1e6:.2f} MB "
+            f"({self.bytes_on_disk / max(self.frames, 1) / 1e3:.2f} KB/frame)",
+            f"  time {self.seconds:.1f} s ({self.frames_per_s:.0f} frames/s)",
+            "  episodes per expert and map:",
+        ]
+        lines += [f"    {e:<12} {m}: {n}" for (e, m), n in sorted(self.per_expert_and_map.items())]
+        return "\n".join(lines)
+
+
+def n_slots(config: BuildConfig) -> int:
+    value = config.env_kwargs.get("n_slots")
+    return int(value) if value is not None else DEFAULT_SLOTS
+
+
+# ── worker side ─────────────────────────────────────────────────────────────────────────────────
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(config: BuildConfig) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is handled by the writer, which commits
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover
+        pass
+    _WORKER["config"] = config
+    _WORKER["features"] = dataset_features(n_slots(config))
+    if config.source == "env":
+        from lerobot_matt.dataset_builders.rollout import RolloutSource
+
+        _WORKER["source"] = RolloutSource(config)
+
+
+def _generate(spec: EpisodeSpec) -> EpisodeRecord:
+    config: BuildConfig = _WORKER["config"]
+    if config.source == "synthetic":
+        from lerobot_matt.dataset_builders.synthetic import synthetic_episode
+
+        record = synthetic_episode(spec, n_slots(config))
+    else:
+        record = _WORKER["source"].generate(spec)
+    return with_stats(record, _WORKER["features"])
+
+
+def _context() -> Any:
+    # fork: workers start in milliseconds and inherit the imported modules; no OMPL object exists in
+    # the parent. Elsewhere (macOS, Windows) spawn.
+    return mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+
+
+# ── writer side ─────────────────────────────────────────────────────────────────────────────────
+def dir_size(root: Path) -> int:
+    return sum(p.stat().st_size for p in root.rglob("*") if p.is_file())
+
+
+def _dataset_env_params(config: BuildConfig) -> dict[str, Any] | None:
+    if config.source != "env":
+        return None
+    from lerobot_matt.dataset_builders.rollout import env_params
+
+    return env_params(config)
+
+
+def open_store(config: BuildConfig) -> DatasetStore:
+    """Create the dataset folder, or roll an interrupted one back to its last commit (``resume``)."""
+    features = dataset_features(n_slots(config))
+    meta = build_metadata(config, _dataset_env_params(config))
+    if config.resume and config.root.exists():
+        return DatasetStore.reopen(config.root, config.repo_id, features, meta, config.checkpoint_every)
+    return DatasetStore.create(config.root, config.repo_id, features, meta, config.checkpoint_every)
+
+
+def _completed_summary(config: BuildConfig, meta: dict[str, Any], t0: float) -> BuildSummary:
+    if meta["recipe"] != config.recipe():
+        from lerobot_matt.dataset_builders.store import BuildStateError
+
+        raise BuildStateError(f"--resume: {config.root} is a complete dataset built with other settings")
+    return BuildSummary(
+        root=config.root,
+        repo_id=config.repo_id,
+        episodes=meta["episodes"],
+        frames=meta["frames"],
+        new_episodes=0,
+        new_frames=0,
+        seconds=time.perf_counter() - t0,
+        bytes_on_disk=dir_size(config.root),
+        per_expert_and_map={
+            (r["expert"], r["map"]): r["episodes"] for r in meta["episodes_per_expert_and_map"]
+        },
+    )
+
+
+def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
+    """Build (or, with ``config.resume``, finish) the dataset described by ``config``."""
+    t0 = time.perf_counter()
+    if config.resume:
+        meta = read_build_meta(config.root)
+        if meta is not None and meta.get("complete"):
+            return _completed_summary(config, meta, t0)
+    plan = make_plan(config)
+    store = open_store(config)
+    start = store.n_episodes
+    todo = plan[start:]
+    new_frames = 0
+    bar = tqdm(total=len(plan), initial=start, unit="ep", desc="build-dataset", disable=not progress)
+    pool: Pool | None = None
+    try:
+        if todo:
+            pool = _context().Pool(config.workers, initializer=_init_worker, initargs=(config,))
+            pending: collections.deque[AsyncResult] = collections.deque()
+            queue = iter(todo)
+            window = 2 * config.workers
+            for spec in queue:
+                pending.append(pool.apply_async(_generate, (spec,)))
+                if len(pending) >= window:
+                    break
+            while pending:
+                record: EpisodeRecord = pending.popleft().get()
+                next_spec = next(queue, None)
+                if next_spec is not None:
+                    pending.append(pool.apply_async(_generate, (next_spec,)))
+                store.write(record)
+                new_frames += record.length
+                bar.update(1)
+                bar.set_postfix(
+                    frames=store_frames(store), fps=f"{new_frames / (time.perf_counter() - t0):.0f}"
+                )
+            pool.close()
+            pool.join()
+            pool = None
+        store.complete()
+    except KeyboardInterrupt as exc:
+        if pool is not None:
+            pool.terminate()
+            pool = None
+        store.close_on_interrupt()
+        raise BuildInterrupted(
+            f"interrupted: {store.n_episodes} of {len(plan)} episodes are saved in {config.root}; "
+            "run the same command with --resume to continue"
+        ) from exc
+    finally:
+        if pool is not None:
+            pool.terminate()
+        bar.close()
+    counts = Counter((row["expert"], row["map_spec"]) for row in store.episodes)
+    return BuildSummary(
+        root=config.root,
+        repo_id=config.repo_id,
+        episodes=store.n_episodes,
+        frames=store_frames(store),
+        new_episodes=len(todo),
+        new_frames=new_frames,
+        seconds=time.perf_counter() - t0,
+        bytes_on_disk=dir_size(config.root),
+        per_expert_and_map=dict(counts),
+    )
+
+
+def store_frames(store: DatasetStore) -> int:
+    return int(sum(row["length"] for row in store.episodes))

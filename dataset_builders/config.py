@@ -1,0 +1,130 @@
+"""``BuildConfig``: everything that defines a dataset build, validated before any work starts."""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from lerobot_matt.dataset_builders.features import EXPERT_TASKS
+
+PROCEDURAL = "procedural"
+SOURCES = ("env", "synthetic")
+_REPO_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*/[A-Za-z0-9][A-Za-z0-9._-]*$")
+_MAP_SUFFIXES = (".png", ".json")
+# Fields that change neither the episodes nor their order: a resume may use other values.
+_NON_RECIPE_FIELDS = ("root", "workers", "resume", "checkpoint_every")
+
+
+@dataclass(frozen=True)
+class BuildConfig:
+    """A dataset build.
+
+    Attributes:
+        repo_id: ``USER/NAME`` of the dataset (local name and Hub repository).
+        root: local dataset folder (LeRobot ``root``); must not exist yet unless ``resume``.
+        maps: ``("procedural",)`` for a freshly generated floor plan per episode, or PNG / HouseExpo
+            JSON paths; episodes cycle through them.
+        experts: expert names (``frontier``, ``uncertainty``, ``time``); episodes cycle through them.
+        episodes: number of episodes (> 0).
+        max_steps: episode length in env steps (> 0); an episode may end earlier if the env terminates.
+        workers: worker processes generating episodes (>= 1); does not change the episodes.
+        seed: root seed; the episode plan and every episode seed derive from it.
+        resume: continue an interrupted build in ``root`` (the recipe must match).
+        checkpoint_every: episodes between two commits of the dataset files (>= 1).
+        source: ``env`` (the tracking env + the experts) or ``synthetic`` (a small stand-in world used
+            by tests and benchmarks of the writer alone).
+        env_kwargs: extra keyword arguments for ``gymnasium.make`` (JSON-serialisable).
+    """
+
+    repo_id: str
+    root: Path
+    maps: tuple[str, ...]
+    experts: tuple[str, ...] = ("frontier", "uncertainty", "time")
+    episodes: int = 3
+    max_steps: int = 1000
+    workers: int = 1
+    seed: int = 0
+    resume: bool = False
+    checkpoint_every: int = 10
+    source: str = "env"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "root", Path(self.root))
+        object.__setattr__(self, "maps", tuple(str(m) for m in self.maps))
+        object.__setattr__(self, "experts", tuple(self.experts))
+        if not isinstance(self.repo_id, str) or not _REPO_ID.match(self.repo_id):
+            raise ValueError(f"BuildConfig.repo_id must look like 'USER/NAME', got {self.repo_id!r}")
+        if not self.experts:
+            raise ValueError("BuildConfig.experts must name at least one expert, got ()")
+        for name in self.experts:
+            if name not in EXPERT_TASKS:
+                raise ValueError(
+                    f"BuildConfig.experts: unknown expert {name!r}; choose from {sorted(EXPERT_TASKS)}"
+                )
+        if len(set(self.experts)) != len(self.experts):
+            raise ValueError(f"BuildConfig.experts must not repeat a name, got {self.experts!r}")
+        if not self.maps:
+            raise ValueError("BuildConfig.maps must hold 'procedural' or at least one map path, got ()")
+        for spec in self.maps:
+            _check_map(spec)
+        if PROCEDURAL in self.maps and len(self.maps) > 1:
+            raise ValueError(
+                f"BuildConfig.maps: 'procedural' cannot be mixed with map files, got {self.maps!r}"
+            )
+        for name in ("episodes", "max_steps", "workers", "checkpoint_every"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"BuildConfig.{name} must be a positive integer, got {value!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"BuildConfig.seed must be a non-negative integer, got {self.seed!r}")
+        if self.source not in SOURCES:
+            raise ValueError(f"BuildConfig.source must be one of {SOURCES}, got {self.source!r}")
+        try:
+            json.dumps(self.env_kwargs, sort_keys=True)
+        except TypeError as exc:
+            raise ValueError(
+                f"BuildConfig.env_kwargs must be JSON-serialisable, got {self.env_kwargs!r}"
+            ) from exc
+
+    @property
+    def procedural(self) -> bool:
+        return self.maps == (PROCEDURAL,)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form of the whole config (stored in ``meta/`` and the dataset card)."""
+        data = asdict(self)
+        data["root"] = str(self.root)
+        data["maps"] = list(self.maps)
+        data["experts"] = list(self.experts)
+        return data
+
+    def recipe(self) -> dict[str, Any]:
+        """The fields that determine the episodes; a resume must match them exactly."""
+        data = self.to_dict()
+        for name in _NON_RECIPE_FIELDS:
+            data.pop(name)
+        # Map files are identified by their resolved path; the content hash is in the provenance.
+        data["maps"] = [m if m == PROCEDURAL else str(Path(m).resolve()) for m in self.maps]
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], **overrides: Any) -> BuildConfig:
+        """Inverse of :meth:`to_dict` (used to rebuild a dataset from its provenance)."""
+        merged = {**data, **overrides}
+        merged["maps"] = tuple(merged["maps"])
+        merged["experts"] = tuple(merged["experts"])
+        return cls(**merged)
+
+
+def _check_map(spec: str) -> None:
+    if spec == PROCEDURAL:
+        return
+    path = Path(spec)
+    if path.suffix.lower() not in _MAP_SUFFIXES:
+        raise ValueError(f"BuildConfig.maps: {spec!r} is neither 'procedural' nor a .png/.json map file")
+    if not path.is_file():
+        raise ValueError(f"BuildConfig.maps: map file {spec!r} does not exist")

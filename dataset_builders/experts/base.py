@@ -1,0 +1,115 @@
+"""Common expert machinery: per-map planning grid, navigator, explorer, timing and mode statistics."""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .explorer import FrontierExplorer
+from .grid import PlanningGrid
+from .navigator import Navigator, NavStatus
+from .params import ExpertParams
+from .tracking import Tracker
+from .view import ExpertView
+
+EXPLORE = "explore"
+TRACK = "track"
+
+
+def _momentum(world_params: Any) -> float:
+    agent = getattr(world_params, "agent", None)
+    for name in ("momentum", "simple_momentum"):
+        if agent is not None and hasattr(agent, name):
+            return float(getattr(agent, name))
+    return 0.5
+
+
+class Expert(ABC):
+    """Base class. ``reset(occupancy, world_params, rng)`` once per episode, then ``act(view)`` per step.
+
+    ``occupancy`` is the env's ``OccupancyMap`` (``free``, ``dist``); ``world_params`` its
+    ``WorldParams`` (only the agent's momentum is read); ``rng`` the episode's Generator, the single
+    source of randomness (OMPL is reseeded from it per query).
+    """
+
+    name: ClassVar[str] = ""
+    task: ClassVar[str] = ""
+
+    def __init__(self, params: ExpertParams | None = None) -> None:
+        self.params = params if params is not None else ExpertParams()
+        self._grid_key: tuple[Any, ...] | None = None
+        self.grid: PlanningGrid | None = None
+        self.nav: Navigator | None = None
+        self.explorer: FrontierExplorer | None = None
+        self.tracker: Tracker | None = None
+        self.mode = EXPLORE
+        self.decision_s = 0.0
+        self.n_decisions = 0
+        self.mode_counts: dict[str, int] = {EXPLORE: 0, TRACK: 0}
+        self._rng = np.random.default_rng(0)
+
+    def reset(self, occupancy: Any, world_params: Any, rng: np.random.Generator) -> None:
+        free = np.asarray(occupancy.free, dtype=bool)
+        dist = np.asarray(occupancy.dist, dtype=np.float32)
+        momentum = _momentum(world_params)
+        key = (free.shape, hashlib.sha1(np.packbits(free).tobytes()).hexdigest(), momentum)
+        if key != self._grid_key or self.grid is None:
+            # The grid (and its lazily built OMPL planners) is reused across episodes on one map.
+            self.grid = PlanningGrid(free, dist, self.params.grid)
+            self.nav = Navigator(self.grid, self.params, momentum)
+            self.explorer = FrontierExplorer(self.grid, self.params.frontier)
+            self.tracker = Tracker(self.grid, self.nav, self.params.track)
+            self._grid_key = key
+        assert self.nav is not None and self.explorer is not None and self.tracker is not None
+        self._rng = rng
+        self.nav.reset(rng)
+        for planner in self.nav._planners.values():
+            planner.stats.query_ms.clear()
+        self.explorer.reset(rng)
+        self.tracker.reset()
+        self.mode = EXPLORE
+        self.decision_s = 0.0
+        self.n_decisions = 0
+        self.mode_counts = {EXPLORE: 0, TRACK: 0}
+        self._reset_mode()
+
+    def _reset_mode(self) -> None:  # noqa: B027 - optional hook
+        """Reset the subclass's mode state."""
+
+    def act(self, view: ExpertView) -> np.ndarray:
+        """The (dx, dy) action, float32, each axis within the follower's ``max_step``."""
+        if self.nav is None:
+            raise RuntimeError("call reset(occupancy, world_params, rng) before act()")
+        t0 = time.perf_counter()
+        action = self._act(view)
+        action = np.clip(
+            np.nan_to_num(action, nan=0.0), -self.params.follower.max_step, self.params.follower.max_step
+        )
+        self.decision_s += time.perf_counter() - t0
+        self.n_decisions += 1
+        self.mode_counts[self.mode] += 1
+        return action.astype(np.float32)
+
+    @abstractmethod
+    def _act(self, view: ExpertView) -> np.ndarray: ...
+
+    def explore_action(self, view: ExpertView) -> np.ndarray:
+        assert self.nav is not None and self.explorer is not None
+        goal = self.explorer.goal(view)
+        action, status = self.nav.step(view.xy, np.asarray(view.velocity), goal)
+        self.explorer.notify(status)
+        return action
+
+    def track_action(self, view: ExpertView, slot: int, use_viewpoint: bool) -> tuple[np.ndarray, NavStatus]:
+        assert self.tracker is not None
+        return self.tracker.act(
+            view.xy, np.asarray(view.velocity), np.asarray(view.mu[slot], dtype=np.float64), use_viewpoint
+        )
+
+    @property
+    def rrt_query_ms(self) -> list[float]:
+        return self.nav.rrt_query_ms if self.nav is not None else []

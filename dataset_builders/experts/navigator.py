@@ -1,0 +1,226 @@
+"""Goal -> path -> action: RRT* planning on the eroded grid, replanning triggers and fallbacks.
+
+Replans only when needed (no path, the goal moved, the agent left its path, the path is finished),
+uses a straight segment when it is valid (no RRT* query), simplifies RRT* paths by greedy
+shortcutting, and falls back instead of failing: off-map or invalid goals go to the nearest reachable
+cell, starts outside the planning grid go to the nearest valid cell (or up the clearance gradient),
+narrow places use the relaxed margins. Every fallback logs a warning once per episode and kind.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from .grid import PlanningGrid
+from .params import ExpertParams
+from .path_follower import PathFollower
+from .rrt_star import RrtStarPlanner
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class NavStatus:
+    """What the navigator did this step."""
+
+    arrived: bool = False
+    failed: bool = False
+    replanned: bool = False
+
+
+def shortcut(grid: PlanningGrid, level: int, path: np.ndarray) -> np.ndarray:
+    """Greedy string pulling: from each kept vertex jump to the farthest vertex in straight sight."""
+    if path.shape[0] <= 2:
+        return path
+    out = [path[0]]
+    i, n = 0, path.shape[0]
+    while i < n - 1:
+        j = n - 1
+        while j > i + 1 and not grid.segment_valid(level, path[i], path[j]):
+            j -= 1
+        out.append(path[j])
+        i = j
+    return np.asarray(out)
+
+
+class Navigator:
+    """Owns the current path; one RRT* planner per erosion level, built lazily."""
+
+    def __init__(self, grid: PlanningGrid, params: ExpertParams, momentum: float) -> None:
+        self.grid = grid
+        self.params = params
+        self.follower = PathFollower(grid, params.follower, momentum)
+        self._planners: dict[int, RrtStarPlanner] = {}
+        self._rng: np.random.Generator = np.random.default_rng(0)
+        self.path_goal: np.ndarray | None = None
+        self.requested_goal: np.ndarray | None = None
+        self.level = 0
+        self._warned: set[str] = set()
+        self.n_replans = 0
+        self.n_straight = 0
+        self.n_fallbacks = 0
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self._rng = rng
+        self.path_goal = None
+        self.requested_goal = None
+        self.follower.path = None
+        self._warned = set()
+        self.n_replans = self.n_straight = self.n_fallbacks = 0
+
+    def planner(self, level: int) -> RrtStarPlanner:
+        if level not in self._planners:
+            lv = self.grid.levels[level]
+            self._planners[level] = RrtStarPlanner(lv.valid, lv.flat, self.params.rrt, self.grid.cell)
+        return self._planners[level]
+
+    @property
+    def rrt_query_ms(self) -> list[float]:
+        return [ms for p in self._planners.values() for ms in p.stats.query_ms]
+
+    def warn(self, kind: str, message: str, *args: object) -> None:
+        self.n_fallbacks += 1
+        if kind not in self._warned:
+            self._warned.add(kind)
+            logger.warning("expert fallback (%s): " + message, kind, *args)
+        else:
+            logger.debug("expert fallback (%s): " + message, kind, *args)
+
+    def clear(self) -> None:
+        self.follower.path = None
+        self.path_goal = None
+        self.requested_goal = None
+
+    # ---- start / goal resolution ------------------------------------------------------------
+    def _start(self, pos: np.ndarray) -> tuple[int, np.ndarray] | None:
+        """(level, start point) of the most conservative level that holds or nearly holds the agent."""
+        g = self.grid
+        snap = g.params.snap_radius
+        safe = self.params.follower.safe_clearance
+        for level in range(len(g.levels)):
+            if g.is_valid(level, pos):
+                return level, pos
+            near = g.nearest_valid(level, pos)
+            if (
+                near is not None
+                and near[1] <= snap
+                and g.segment_clear(pos, near[0], min(safe, g.clearance_at(pos)))
+            ):
+                return level, near[0]
+        return None
+
+    def _goal(self, level: int, start: np.ndarray, goal: np.ndarray) -> tuple[int, np.ndarray]:
+        """Level and reachable goal point: the goal itself, or the nearest reachable cell."""
+        g = self.grid
+        snap = g.params.snap_radius
+        # Relaxed levels are supersets of stricter ones, so ``start`` is valid on every level >= level.
+        for lv in range(level, len(g.levels)):
+            comp = g.component(lv, start)
+            if g.component(lv, goal) == comp:
+                return lv, goal
+            near = g.nearest_valid(lv, goal, comp)
+            if near is not None and near[1] <= snap:
+                if lv == level and near[1] > self.params.grid.cell * 1.5:
+                    self.warn(
+                        "goal-snapped",
+                        "goal (%.0f, %.0f) not plannable; using (%.0f, %.0f)",
+                        goal[0],
+                        goal[1],
+                        near[0][0],
+                        near[0][1],
+                    )
+                return lv, near[0]
+        comp = g.component(level, start)
+        near = g.nearest_valid(level, goal, comp) if comp else None
+        if near is None:
+            return level, start
+        self.warn(
+            "unreachable-goal",
+            "goal (%.0f, %.0f) unreachable; heading to nearest reachable (%.0f, %.0f)",
+            goal[0],
+            goal[1],
+            near[0][0],
+            near[0][1],
+        )
+        return level, near[0]
+
+    # ---- main entry --------------------------------------------------------------------------
+    def step(self, pos: np.ndarray, velocity: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, NavStatus]:
+        """Action toward ``goal`` (fine px) from ``pos``; replans when needed."""
+        g = self.grid
+        status = NavStatus()
+        pos = np.asarray(pos, dtype=np.float64)
+        goal = np.asarray(goal, dtype=np.float64)
+        if not g.in_map(goal):
+            self.warn("goal-off-map", "goal %s outside the map; clipped", np.round(goal, 1).tolist())
+            goal = g.clip_to_map(goal)
+        if not g.in_map(pos):
+            self.warn(
+                "start-off-map", "agent position %s outside the map; braking", np.round(pos, 1).tolist()
+            )
+            return self.follower.safe(g.clip_to_map(pos), velocity, np.zeros(2)), status
+        if self._need_replan(pos, goal):
+            status.replanned = True
+            if not self._replan(pos, goal):
+                status.failed = True
+                return self.follower.escape(pos, velocity), status
+        action, finished = self.follower.act(pos, velocity)
+        if finished:
+            status.arrived = True
+            self.follower.path = None
+        return action, status
+
+    def _need_replan(self, pos: np.ndarray, goal: np.ndarray) -> bool:
+        np_ = self.params.navigator
+        if self.follower.path is None or self.requested_goal is None:
+            return True
+        if float(np.hypot(*(goal - self.requested_goal))) > np_.goal_moved_px:
+            return True
+        return self.follower.distance_to_path > np_.off_path_px
+
+    def _replan(self, pos: np.ndarray, goal: np.ndarray) -> bool:
+        g = self.grid
+        self.requested_goal = goal.copy()
+        start_info = self._start(pos)
+        if start_info is None:
+            self.warn(
+                "start-invalid", "no planning cell near the agent at (%.0f, %.0f); escaping", pos[0], pos[1]
+            )
+            self.follower.path = None
+            return False
+        level, start = start_info
+        if level > 0 or not np.array_equal(start, pos):
+            self.warn(
+                "start-relaxed",
+                "agent at (%.0f, %.0f) outside the planning grid; level %d",
+                pos[0],
+                pos[1],
+                level,
+            )
+        level, target = self._goal(level, start, goal)
+        if level > 0:
+            # A relaxed level may only be needed locally: note it for the statistics.
+            self.warn("relaxed-margin", "using relaxed safety margin %.1f px", g.levels[level].margin)
+        self.level = level
+        self.path_goal = target
+        head = [pos] if not np.array_equal(start, pos) else []
+        if g.segment_valid(level, start, target):
+            self.n_straight += 1
+            self.follower.set_path(np.asarray([*head, start, target]))
+            return True
+        self.n_replans += 1
+        seed = int(self._rng.integers(0, 2**31 - 2))
+        coarse = self.planner(level).plan(g.to_coarse(start), g.to_coarse(target), seed)
+        if coarse is None:
+            self.warn("rrt-failed", "RRT* found no path to (%.0f, %.0f)", target[0], target[1])
+            self.follower.path = None
+            return False
+        fine = g.to_fine(coarse)
+        fine[0] = start
+        if fine.shape[0] >= 2 and g.segment_valid(level, fine[-2], target):
+            fine[-1] = target
+        self.follower.set_path(np.asarray([*head, *shortcut(g, level, fine)]))
+        return True

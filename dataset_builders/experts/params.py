@@ -1,0 +1,330 @@
+"""Parameter dataclasses of the expert planners (one frozen, validated dataclass per component)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+def _positive(owner: str, name: str, value: float) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{owner}.{name} must be a finite number > 0, got {value!r}")
+
+
+def _non_negative(owner: str, name: str, value: float) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+        raise ValueError(f"{owner}.{name} must be a finite number >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class GridParams:
+    """Planning grid: free space eroded by footprint + safety margin, then downsampled.
+
+    Attributes:
+        footprint_radius: radius [px] of a disc that contains the agent's 5x5 px footprint (corners
+            rounded to pixels: half-diagonal 3.54 + rounding).
+        safety_margin: extra clearance [px] beyond the footprint for planned paths (issue default 8).
+        cell: planning cell size [px]; a coarse cell is valid only if every pixel in it is valid.
+        relaxed_margins: smaller margins tried, in order, when the agent or the goal has no
+            valid planning cell nearby (narrow gaps); the last one should be 0.
+        snap_radius: how far [px] the start/goal may be moved to the nearest valid cell before the next
+            relaxed margin is tried.
+    """
+
+    footprint_radius: float = 4.5
+    safety_margin: float = 8.0
+    cell: int = 4
+    relaxed_margins: tuple[float, ...] = (4.0, 0.0)
+    snap_radius: float = 40.0
+
+    def __post_init__(self) -> None:
+        _positive("GridParams", "footprint_radius", self.footprint_radius)
+        _non_negative("GridParams", "safety_margin", self.safety_margin)
+        if not (isinstance(self.cell, int) and 1 <= self.cell <= 16):
+            raise ValueError(f"GridParams.cell must be an int in [1, 16], got {self.cell!r}")
+        for m in self.relaxed_margins:
+            _non_negative("GridParams", "relaxed_margins", m)
+            if m >= self.safety_margin and self.safety_margin > 0:
+                raise ValueError(
+                    f"GridParams.relaxed_margins must be < safety_margin={self.safety_margin}, got {m!r}"
+                )
+        _positive("GridParams", "snap_radius", self.snap_radius)
+
+
+@dataclass(frozen=True)
+class RrtParams:
+    """RRT* (OMPL) settings. Termination is by iteration count, never by time (reproducibility).
+
+    Attributes:
+        max_iterations: iteration budget of one query.
+        retry_iterations: budget of the single retry when the first budget found no exact solution.
+        range_px: RRT* steering range [px].
+        goal_bias: probability of sampling the goal.
+        goal_tolerance_px: radius [px] of the goal region.
+        cost_ratio: stop as soon as a path no longer than ``cost_ratio`` x the straight-line distance is
+            found (``inf`` = stop at the first solution).
+    """
+
+    max_iterations: int = 1500
+    retry_iterations: int = 4000
+    range_px: float = 80.0
+    goal_bias: float = 0.1
+    goal_tolerance_px: float = 6.0
+    cost_ratio: float = math.inf
+
+    def __post_init__(self) -> None:
+        for name in ("max_iterations", "retry_iterations"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"RrtParams.{name} must be an int >= 1, got {v!r}")
+        _positive("RrtParams", "range_px", self.range_px)
+        if not (0.0 <= self.goal_bias <= 1.0):
+            raise ValueError(f"RrtParams.goal_bias must be in [0, 1], got {self.goal_bias!r}")
+        _positive("RrtParams", "goal_tolerance_px", self.goal_tolerance_px)
+        if not (self.cost_ratio >= 1.0):
+            raise ValueError(f"RrtParams.cost_ratio must be >= 1 (or inf), got {self.cost_ratio!r}")
+
+
+@dataclass(frozen=True)
+class FollowerParams:
+    """Curvature-based look-ahead path follower producing the (dx, dy) action.
+
+    Attributes:
+        max_step: action bound [px] per axis (the env clips to 10) and the top speed (norm).
+        min_speed: speed floor [px/step] while far from the goal (never stalls on sharp turns).
+        lookahead: look-ahead distance [px] along the path.
+        curvature_gain: speed = max_step / (1 + curvature_gain * kappa * lookahead); kappa = 2 sin(alpha)/L.
+        turn_slow_radius: start slowing this far [px] before a path vertex with a sharp turn.
+        clear_slow: clearance [px] below which the speed is scaled down linearly.
+        clear_stop: clearance [px] at which that scale reaches ``min_clear_scale``.
+        min_clear_scale: speed scale floor near walls.
+        safe_clearance: minimum clearance [px] of the predicted next position (safety filter).
+        arrive_radius: the goal counts as reached within this distance [px].
+    """
+
+    max_step: float = 10.0
+    min_speed: float = 2.0
+    lookahead: float = 24.0
+    curvature_gain: float = 0.6
+    turn_slow_radius: float = 30.0
+    clear_slow: float = 10.0
+    clear_stop: float = 5.0
+    min_clear_scale: float = 0.35
+    safe_clearance: float = 4.5
+    arrive_radius: float = 6.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "max_step",
+            "min_speed",
+            "lookahead",
+            "turn_slow_radius",
+            "clear_slow",
+            "safe_clearance",
+            "arrive_radius",
+        ):
+            _positive("FollowerParams", name, getattr(self, name))
+        _non_negative("FollowerParams", "curvature_gain", self.curvature_gain)
+        _non_negative("FollowerParams", "clear_stop", self.clear_stop)
+        if self.min_speed > self.max_step:
+            raise ValueError(f"FollowerParams.min_speed must be <= max_step, got {self.min_speed!r}")
+        if self.clear_stop >= self.clear_slow:
+            raise ValueError(f"FollowerParams.clear_stop must be < clear_slow, got {self.clear_stop!r}")
+        if not (0.0 < self.min_clear_scale <= 1.0):
+            raise ValueError(
+                f"FollowerParams.min_clear_scale must be in (0, 1], got {self.min_clear_scale!r}"
+            )
+
+
+@dataclass(frozen=True)
+class NavigatorParams:
+    """Replanning policy of the goal -> path -> action layer.
+
+    Attributes:
+        goal_moved_px: replan when the goal moved farther than this from the planned path's end.
+        off_path_px: replan when the agent is farther than this from its path.
+        failed_goal_cooldown: steps before a goal whose query failed may be planned again.
+    """
+
+    goal_moved_px: float = 20.0
+    off_path_px: float = 30.0
+    failed_goal_cooldown: int = 10
+
+    def __post_init__(self) -> None:
+        _positive("NavigatorParams", "goal_moved_px", self.goal_moved_px)
+        _positive("NavigatorParams", "off_path_px", self.off_path_px)
+        if not (isinstance(self.failed_goal_cooldown, int) and self.failed_goal_cooldown >= 0):
+            raise ValueError(
+                f"NavigatorParams.failed_goal_cooldown must be an int >= 0, got {self.failed_goal_cooldown!r}"
+            )
+
+
+@dataclass(frozen=True)
+class FrontierParams:
+    """Frontier detection, clustering and scoring S = w_dist*d + w_visit*v - w_gain*g (minimised).
+
+    Attributes:
+        detect_radius_px: a reachable planning cell is a frontier cell if unknown free space lies within
+            this distance (the frontier band of the paper, widened to where the agent can stand).
+        min_cluster_cells: clusters with fewer planning cells are noise and ignored.
+        gain_radius_px: half-size [px] of the window in which unknown free pixels count as coverage gain.
+        min_gain_px: a candidate with fewer unknown free pixels in its window is not worth visiting.
+        w_dist: weight per 100 px of straight-line distance.
+        w_visit: weight of log(1 + mean visit count) around the candidate.
+        w_gain: weight of the unknown fraction of the gain window (in [0, 1]).
+        w_tabu: penalty of candidates near goals that failed or brought no gain.
+        tabu_radius_px: radius of that penalty.
+        reselect_every: steps between re-evaluations of the committed goal.
+        switch_margin: a new goal replaces the committed one only if it scores lower by this much.
+        goal_reached_px: the committed goal counts as reached within this distance.
+        revisit_samples: candidate cells sampled for revisits once nothing is left to explore.
+        revisit_min_px: revisit goals are at least this far from the agent (keeps it moving).
+        w_revisit_dist: weight per 100 px of distance for revisits (low: "low-penalty revisits").
+        w_revisit_visit: weight of log(1 + mean visits) for revisits (prefers rarely seen places).
+        recent_goals: how many recent goals are remembered for the tabu / revisit penalties.
+    """
+
+    detect_radius_px: float = 16.0
+    min_cluster_cells: int = 2
+    gain_radius_px: float = 60.0
+    min_gain_px: int = 120
+    w_dist: float = 1.0
+    w_visit: float = 0.3
+    w_gain: float = 4.0
+    w_tabu: float = 3.0
+    tabu_radius_px: float = 40.0
+    reselect_every: int = 10
+    switch_margin: float = 0.3
+    goal_reached_px: float = 12.0
+    revisit_samples: int = 96
+    revisit_min_px: float = 120.0
+    w_revisit_dist: float = 0.15
+    w_revisit_visit: float = 1.0
+    recent_goals: int = 12
+
+    def __post_init__(self) -> None:
+        for name in (
+            "detect_radius_px",
+            "gain_radius_px",
+            "tabu_radius_px",
+            "goal_reached_px",
+            "revisit_min_px",
+        ):
+            _positive("FrontierParams", name, getattr(self, name))
+        for name in (
+            "w_dist",
+            "w_visit",
+            "w_gain",
+            "w_tabu",
+            "switch_margin",
+            "w_revisit_dist",
+            "w_revisit_visit",
+        ):
+            _non_negative("FrontierParams", name, getattr(self, name))
+        for name in ("min_cluster_cells", "min_gain_px", "reselect_every", "revisit_samples", "recent_goals"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"FrontierParams.{name} must be an int >= 1, got {v!r}")
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Viewpoint selection and holding while tracking a target belief N(mu, Sigma).
+
+    Attributes:
+        standoff_px: preferred distance [px] from the target mean (inside the FoV range).
+        n_viewpoints: candidate viewpoints on the standoff circle around the mean.
+        hold_radius_px: within this distance of the mean with line of sight, the agent holds position and
+            turns its heading (FoV) toward the mean instead of driving.
+        nudge_px: size [px] of the turning nudge (the heading follows the motion direction).
+    """
+
+    standoff_px: float = 60.0
+    n_viewpoints: int = 16
+    hold_radius_px: float = 110.0
+    nudge_px: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("standoff_px", "hold_radius_px", "nudge_px"):
+            _positive("TrackParams", name, getattr(self, name))
+        if not (isinstance(self.n_viewpoints, int) and self.n_viewpoints >= 4):
+            raise ValueError(f"TrackParams.n_viewpoints must be an int >= 4, got {self.n_viewpoints!r}")
+        if self.hold_radius_px < self.standoff_px:
+            raise ValueError(
+                f"TrackParams.hold_radius_px must be >= standoff_px, got {self.hold_radius_px!r}"
+            )
+
+
+@dataclass(frozen=True)
+class UncertaintyParams:
+    """Uncertainty-based hybrid: track argmax_j log det Sigma_j over I^(D) once it exceeds a threshold.
+
+    Attributes:
+        logdet_threshold: switch to tracking when any detected target's log det Sigma exceeds this
+            (with Q = diag(90, 40) per step: ~13 is reached after about 12 steps unseen).
+        logdet_release: back to exploring when the tracked target's log det Sigma is below this.
+        max_track_steps: give up a tracking attempt that did not re-detect the target in this many steps.
+        give_up_cooldown: steps during which a given-up target is ignored.
+    """
+
+    logdet_threshold: float = 13.0
+    logdet_release: float = 4.0
+    max_track_steps: int = 120
+    give_up_cooldown: int = 150
+
+    def __post_init__(self) -> None:
+        if not (self.logdet_release < self.logdet_threshold):
+            raise ValueError(
+                f"UncertaintyParams.logdet_release must be < logdet_threshold, got {self.logdet_release!r}"
+            )
+        for name in ("max_track_steps", "give_up_cooldown"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"UncertaintyParams.{name} must be an int >= 1, got {v!r}")
+
+
+@dataclass(frozen=True)
+class TimeParams:
+    """Time-based hybrid: after a detection, track that target for a fixed interval.
+
+    Attributes:
+        track_steps: length of the tracking interval (the v1 reference used 80).
+        retrack_cooldown: steps after an interval ends before the same target may trigger another one.
+    """
+
+    track_steps: int = 100
+    retrack_cooldown: int = 300
+
+    def __post_init__(self) -> None:
+        for name in ("track_steps", "retrack_cooldown"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"TimeParams.{name} must be an int >= 1, got {v!r}")
+
+
+@dataclass(frozen=True)
+class ExpertParams:
+    """All parameters of one expert; the hybrid-specific parts are ignored by the other experts."""
+
+    grid: GridParams = field(default_factory=GridParams)
+    rrt: RrtParams = field(default_factory=RrtParams)
+    follower: FollowerParams = field(default_factory=FollowerParams)
+    navigator: NavigatorParams = field(default_factory=NavigatorParams)
+    frontier: FrontierParams = field(default_factory=FrontierParams)
+    track: TrackParams = field(default_factory=TrackParams)
+    uncertainty: UncertaintyParams = field(default_factory=UncertaintyParams)
+    time: TimeParams = field(default_factory=TimeParams)
+
+    def __post_init__(self) -> None:
+        for name, cls in (
+            ("grid", GridParams),
+            ("rrt", RrtParams),
+            ("follower", FollowerParams),
+            ("navigator", NavigatorParams),
+            ("frontier", FrontierParams),
+            ("track", TrackParams),
+            ("uncertainty", UncertaintyParams),
+            ("time", TimeParams),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"ExpertParams.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")

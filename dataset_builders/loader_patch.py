@@ -1,0 +1,223 @@
+"""Fast delta-timestamp queries for LeRobot 0.6.1, bit-identical to LeRobot's own results.
+
+LeRobot 0.6.1 answers every delta-timestamp key with ``hf_dataset[key][rows]``. Because the dataset
+carries a custom transform, ``datasets`` >= 4.4 decodes the *whole row* (all columns, the ego map
+included) through Python lists for every key (upstream issues #2895, #2549, #2315; fixed upstream by
+PR #4314, which is not in 0.6.1). A training sample with 6 observation steps on 4 observation keys and
+16 action steps therefore decodes the 64 KiB ego map about 40 times.
+
+This module replaces ``DatasetReader._query_hf_dataset`` with a version that reads only the requested
+column from the underlying Arrow table and converts it with numpy. The dtypes are the ones
+``hf_transform_to_torch`` produces (``torch.tensor`` of Python scalars): floating columns become
+``torch.get_default_dtype()``, integer columns int64, boolean columns bool. Anything the fast path does
+not understand (nulls, strings, an index mapping left by ``Dataset.select``) goes to LeRobot's original
+method, so the patch can only change speed, never values.
+
+The patch is applied when this module is imported, which ``lerobot_matt`` does at import time through
+``lerobot_matt._registration``; ``lerobot-train`` imports the plugin before it builds the dataset.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import torch
+from lerobot.datasets.dataset_reader import DatasetReader
+
+logger = logging.getLogger(__name__)
+
+_ORIGINAL_QUERY: Callable[[DatasetReader, dict[str, list[int]]], dict] = DatasetReader._query_hf_dataset
+_ORIGINAL_GET_ITEM: Callable[[DatasetReader, Any], dict] = DatasetReader.get_item
+_PATCH_FLAG = "_lerobot_matt_fast_query"
+
+
+class _Unsupported(Exception):
+    """The column cannot be converted by the fast path; the caller falls back to LeRobot."""
+
+
+def _leaf_values_and_shape(array: pa.Array) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Flatten a (nested, fixed-shape) Arrow array into its leaf values and the per-row shape."""
+    if isinstance(array.type, pa.ExtensionType):
+        array = array.storage
+    shape: list[int] = []
+    n_rows = len(array)
+    while (
+        pa.types.is_list(array.type)
+        or pa.types.is_fixed_size_list(array.type)
+        or (pa.types.is_large_list(array.type))
+    ):
+        if array.null_count:
+            raise _Unsupported("null list entries")
+        outer = len(array)
+        array = array.flatten()  # respects slicing offsets, unlike .values
+        if outer == 0 or len(array) % outer:
+            raise _Unsupported("ragged lists")
+        shape.append(len(array) // outer)
+        if isinstance(array.type, pa.ExtensionType):
+            array = array.storage
+    if array.null_count:
+        raise _Unsupported("null values")
+    typ = array.type
+    if not (pa.types.is_integer(typ) or pa.types.is_floating(typ) or pa.types.is_boolean(typ)):
+        raise _Unsupported(f"leaf type {typ}")
+    values = array.to_numpy(zero_copy_only=False)
+    # Ragged inner lists would pass the divisibility check at one level but not overall.
+    if values.size != n_rows * int(np.prod(shape, dtype=np.int64)):
+        raise _Unsupported("ragged lists")
+    return values, tuple(shape)
+
+
+def _as_torch_like_lerobot(values: np.ndarray, n_rows: int, shape: tuple[int, ...]) -> torch.Tensor:
+    """Reproduce ``torch.stack([torch.tensor(python_value) for row in rows])`` from numpy leaves."""
+    if values.dtype == np.bool_:
+        out = values
+    elif np.issubdtype(values.dtype, np.integer):
+        out = values.astype(np.int64, copy=False)
+    elif np.issubdtype(values.dtype, np.floating):
+        # torch.tensor(list of Python floats) rounds the float64 value to the default dtype.
+        target = torch.empty((), dtype=torch.get_default_dtype()).numpy().dtype
+        out = values.astype(np.float64, copy=False).astype(target)
+    else:  # pragma: no cover - excluded by _leaf_values_and_shape
+        raise _Unsupported(f"dtype {values.dtype}")
+    return torch.from_numpy(np.ascontiguousarray(out).reshape((n_rows, *shape)))
+
+
+def _column_rows(table: Any, key: str, rows: Sequence[int]) -> torch.Tensor:
+    column: pa.ChunkedArray = table.column(key)
+    row_idx = np.asarray(rows, dtype=np.int64)
+    lo, hi = int(row_idx.min()), int(row_idx.max())
+    # Delta windows are short runs of neighbouring rows (clamped at episode ends): one zero-copy slice
+    # of the span is much cheaper than ChunkedArray.take, which is slow on nested extension arrays.
+    if hi - lo + 1 <= 4 * len(row_idx):
+        values, shape = _leaf_values_and_shape(column.slice(lo, hi - lo + 1).combine_chunks())
+        per_row = int(np.prod(shape, dtype=np.int64))
+        values = values.reshape(hi - lo + 1, per_row)[row_idx - lo].reshape(-1)
+    else:
+        pieces = [column.slice(int(r), 1).combine_chunks() for r in row_idx]
+        values, shape = _leaf_values_and_shape(pa.concat_arrays(pieces))
+    return _as_torch_like_lerobot(values, len(row_idx), shape)
+
+
+def fast_query_hf_dataset(self: DatasetReader, query_indices: dict[str, list[int]]) -> dict:
+    """Drop-in replacement for ``DatasetReader._query_hf_dataset`` (same arguments, same results)."""
+    hf_dataset = self.hf_dataset
+    if hf_dataset is None or getattr(hf_dataset, "_indices", None) is not None:
+        return _ORIGINAL_QUERY(self, query_indices)
+    table = hf_dataset.data
+    result: dict = {}
+    fallback: dict[str, list[int]] = {}
+    for key, q_idx in query_indices.items():
+        if key in self._meta.video_keys:
+            continue
+        if key not in table.column_names:
+            fallback[key] = q_idx
+            continue
+        rows = (
+            q_idx
+            if self._absolute_to_relative_idx is None
+            else [self._absolute_to_relative_idx[idx] for idx in q_idx]
+        )
+        try:
+            result[key] = _column_rows(table, key, rows)
+        except _Unsupported as exc:
+            logger.debug("fast delta query falls back to LeRobot for %s: %s", key, exc)
+            fallback[key] = q_idx
+    if fallback:
+        result.update(_ORIGINAL_QUERY(self, fallback))
+    return result
+
+
+# Columns LeRobot's get_item reads from the base row itself, so they are never dropped from it.
+_BASE_ROW_COLUMNS = frozenset({"timestamp", "frame_index", "episode_index", "index", "task_index"})
+
+
+class _BaseRowView:
+    """Stands in for ``reader.hf_dataset`` inside ``get_item``: the integer row lookup skips the columns
+    that the delta query overwrites anyway (LeRobot decodes the ego map once more for nothing there);
+    every other access goes to the real dataset."""
+
+    def __init__(self, real: Any, view: Any, skipped: frozenset[str]) -> None:
+        self._real = real
+        self._view = view
+        self._skipped = skipped
+
+    def __getitem__(self, key: Any) -> Any:
+        if isinstance(key, int | np.integer):
+            row = self._view[int(key)]
+            # Same keys in the same order as the full row; the skipped values are replaced by get_item.
+            return {col: (None if col in self._skipped else row[col]) for col in self._real.column_names}
+        return self._real[key]
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._real, name)
+
+
+class _ReaderProxy:
+    """The reader as seen by LeRobot's own ``get_item``, with ``hf_dataset`` swapped for a base-row view."""
+
+    def __init__(self, reader: DatasetReader, hf_view: _BaseRowView) -> None:
+        self._reader = reader
+        self.hf_dataset = hf_view
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._reader, name)
+
+
+def _base_row_view(reader: DatasetReader) -> _BaseRowView | None:
+    hf_dataset = reader.hf_dataset
+    if (
+        reader.delta_indices is None
+        or hf_dataset is None
+        or getattr(hf_dataset, "_indices", None) is not None
+    ):
+        return None
+    skipped = frozenset(
+        key
+        for key in reader.delta_indices
+        if key in hf_dataset.column_names
+        and key not in reader._meta.video_keys
+        and key not in _BASE_ROW_COLUMNS
+    )
+    if not skipped:
+        return None
+    cached = getattr(reader, "_lerobot_matt_row_view", None)
+    if cached is None or cached[0] is not hf_dataset or cached[1] != skipped:
+        keep = [col for col in hf_dataset.column_names if col not in skipped]
+        # select_columns keeps the transform (hf_transform_to_torch), so the kept values are LeRobot's.
+        cached = (hf_dataset, skipped, hf_dataset.select_columns(keep))
+        reader._lerobot_matt_row_view = cached  # type: ignore[attr-defined]
+    return _BaseRowView(hf_dataset, cached[2], skipped)
+
+
+def fast_get_item(self: DatasetReader, idx: Any) -> dict:
+    """``DatasetReader.get_item`` run unchanged, except that the base row omits the delta-query keys."""
+    view = _base_row_view(self)
+    if view is None:
+        return _ORIGINAL_GET_ITEM(self, idx)
+    return _ORIGINAL_GET_ITEM(_ReaderProxy(self, view), idx)  # type: ignore[arg-type]
+
+
+def apply() -> None:
+    """Install the fast query (idempotent)."""
+    if getattr(DatasetReader._query_hf_dataset, _PATCH_FLAG, False):
+        return
+    setattr(fast_query_hf_dataset, _PATCH_FLAG, True)
+    DatasetReader._query_hf_dataset = fast_query_hf_dataset  # type: ignore[method-assign]
+    DatasetReader.get_item = fast_get_item  # type: ignore[method-assign]
+
+
+def remove() -> None:
+    """Restore LeRobot's original query (used by the equivalence test and the benchmark)."""
+    DatasetReader._query_hf_dataset = _ORIGINAL_QUERY  # type: ignore[method-assign]
+    DatasetReader.get_item = _ORIGINAL_GET_ITEM  # type: ignore[method-assign]
+
+
+def is_active() -> bool:
+    return bool(getattr(DatasetReader._query_hf_dataset, _PATCH_FLAG, False))
+
+
+apply()

@@ -1,0 +1,121 @@
+"""Expert rollouts in ``lerobot_matt/Tracking-v0`` as ``EpisodeRecord``s (run inside worker processes).
+
+One ``RolloutSource`` lives in each worker: it owns the gym envs (one per map file, one for procedural
+maps) and the experts (whose planning grids and OMPL planners are reused across episodes on one map).
+OMPL objects are not picklable, so nothing here is ever sent between processes; only the finished
+``EpisodeRecord`` (numpy arrays and plain dicts) travels back to the writer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from lerobot_matt._registration import GYM_ID
+from lerobot_matt.dataset_builders.config import PROCEDURAL, BuildConfig
+from lerobot_matt.dataset_builders.episode import EpisodeRecord
+from lerobot_matt.dataset_builders.features import (
+    NEXT_DONE,
+    NEXT_REWARD,
+    OBS_EGO_MAP,
+    OBS_TARGET_MASK,
+    OBS_TARGETS,
+    encode_ego_map,
+)
+from lerobot_matt.dataset_builders.plan import EpisodeSpec
+
+
+def env_kwargs(config: BuildConfig, map_spec: str) -> dict[str, Any]:
+    """``gymnasium.make`` keyword arguments of an episode (recorded in its provenance)."""
+    return {"map": map_spec, "max_episode_steps": config.max_steps, **config.env_kwargs}
+
+
+def env_params(config: BuildConfig) -> dict[str, Any]:
+    """The resolved ``WorldParams`` of the build's env settings, as a dict (dataset-level provenance)."""
+    env = gym.make(GYM_ID, **env_kwargs(config, PROCEDURAL))
+    try:
+        return dataclasses.asdict(env.unwrapped.params)  # type: ignore[attr-defined]
+    finally:
+        env.close()
+
+
+class RolloutSource:
+    """Generates the episodes of one build, one at a time, in the calling process."""
+
+    def __init__(self, config: BuildConfig) -> None:
+        from lerobot_matt.dataset_builders.experts import make_expert  # OMPL: import in the worker
+
+        self.config = config
+        self._make_expert = make_expert
+        self._envs: dict[str, gym.Env] = {}
+        self._experts: dict[str, Any] = {}
+
+    def _env(self, map_spec: str) -> gym.Env:
+        if map_spec not in self._envs:
+            self._envs[map_spec] = gym.make(GYM_ID, **env_kwargs(self.config, map_spec))
+        return self._envs[map_spec]
+
+    def _expert(self, name: str) -> Any:
+        if name not in self._experts:
+            self._experts[name] = self._make_expert(name)
+        return self._experts[name]
+
+    def generate(self, spec: EpisodeSpec) -> EpisodeRecord:
+        from lerobot_matt.dataset_builders.experts.view import ExpertView
+
+        env = self._env(spec.map_spec)
+        options = {"map": f"{PROCEDURAL}:{spec.map_seed}"} if spec.map_spec == PROCEDURAL else None
+        obs, _ = env.reset(seed=spec.episode_seed, options=options)
+        u: Any = env.unwrapped
+        expert = self._expert(spec.expert)
+        expert.reset(u.occupancy, u.params, np.random.default_rng(spec.episode_seed))
+        cols: dict[str, list[np.ndarray]] = {
+            k: [] for k in ("state", "targets", "mask", "ego", "action", "r")
+        }
+        end_reason = "max_steps"
+        done = False
+        collisions = 0
+        for _ in range(spec.max_steps):
+            action = np.asarray(expert.act(ExpertView.from_world_state(u.world_state)), dtype=np.float32)
+            cols["state"].append(obs["agent_pos"])
+            cols["targets"].append(obs["targets"])
+            cols["mask"].append(obs["target_mask"])
+            cols["ego"].append(encode_ego_map(obs["ego_map"]))
+            cols["action"].append(action)
+            obs, reward, terminated, truncated, info = env.step(action)
+            cols["r"].append(np.array([reward], dtype=np.float32))
+            collisions += int(bool(info.get("collided", False)))
+            if terminated or truncated:
+                end_reason = "terminated" if terminated else "truncated"
+                done = True
+                break
+        length = len(cols["action"])
+        dones = np.zeros((length, 1), dtype=bool)
+        dones[-1] = True  # the last frame ends the episode (terminated, truncated or max_steps)
+        frames = {
+            OBS_STATE: np.stack(cols["state"]).astype(np.float32),
+            OBS_TARGETS: np.stack(cols["targets"]).astype(np.float32),
+            OBS_TARGET_MASK: np.stack(cols["mask"]).astype(np.float32),
+            OBS_EGO_MAP: np.stack(cols["ego"]),
+            ACTION: np.stack(cols["action"]),
+            NEXT_REWARD: np.stack(cols["r"]),
+            NEXT_DONE: dones,
+        }
+        ws = u.world_state
+        provenance = {
+            "source": "env",
+            "map_id": u.occupancy.name,
+            "env_kwargs": env_kwargs(self.config, spec.map_spec)
+            | ({"reset_options": options} if options else {}),
+            "env_params": dataclasses.asdict(u.params),
+            "n_targets": int(ws.n_targets),
+            "end_reason": end_reason,
+            "env_done": done,
+            "collisions": collisions,
+            "expert_mode_counts": dict(getattr(expert, "mode_counts", {})),
+        }
+        return EpisodeRecord(spec=spec, frames=frames, provenance=provenance)

@@ -1,0 +1,107 @@
+"""Configuration of the DQN baseline (training run + network + observation transform)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+_PRESETS = ("reference", "paper")
+_COLLISION_MODES = ("block", "freeze", "terminate")
+
+
+@dataclass(frozen=True)
+class DqnConfig:
+    """One DQN training run. Every field is validated at construction.
+
+    Env: ``maps`` are map specs for ``load_map`` (``.png``/``.json`` paths or ``procedural[:SEED]``); one
+    env per map runs in a ``DummyVecEnv`` (so the paper's four training maps train together).
+    ``env_preset`` names an ``lerobot_matt.envs.presets`` preset; ``collision_mode`` overrides its
+    ``AgentParams.collision_mode`` for training (``block`` by default: with the paper's reward, ending an
+    episode at a wall can be *more* rewarding than continuing while detected targets drift, and a frozen
+    robot yields only uninformative transitions). ``max_episode_steps`` truncates training episodes.
+    Observation: ``ego_pool`` average-pools the ego map (see ``dqn_observation``).
+    Network: ``map_embed_dim`` (CNN head width), ``target_dim`` / ``target_layers`` (matt_diff
+    ``TargetEncoder``), ``net_arch`` (hidden layers of the Q head).
+    SB3 DQN hyper-parameters keep their SB3 names; ``buffer_size`` bounds memory at about
+    ``2 * buffer_size * (4 * (128 / ego_pool)^2 + 180)`` bytes (16.5 KiB per observation at ``ego_pool=2``).
+    """
+
+    maps: tuple[str, ...]
+    timesteps: int
+    seed: int = 0
+    env_preset: str = "reference"
+    collision_mode: str = "block"
+    max_episode_steps: int = 500
+    ego_pool: int = 2
+    map_embed_dim: int = 256
+    target_dim: int = 128
+    target_layers: int = 1
+    net_arch: tuple[int, ...] = (256, 256)
+    learning_rate: float = 1e-4
+    buffer_size: int = 20_000
+    learning_starts: int = 1_000
+    batch_size: int = 64
+    gamma: float = 0.99
+    train_freq: int = 4
+    gradient_steps: int = 1
+    target_update_interval: int = 2_000
+    exploration_fraction: float = 0.3
+    exploration_initial_eps: float = 1.0
+    exploration_final_eps: float = 0.05
+    max_grad_norm: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not self.maps or not all(isinstance(m, str) and m for m in self.maps):
+            raise ValueError(f"DqnConfig.maps must be a non-empty tuple of map specs, got {self.maps!r}")
+        for name in (
+            "timesteps",
+            "max_episode_steps",
+            "ego_pool",
+            "map_embed_dim",
+            "target_dim",
+            "target_layers",
+            "buffer_size",
+            "batch_size",
+            "train_freq",
+            "gradient_steps",
+            "target_update_interval",
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+                raise ValueError(f"DqnConfig.{name} must be a positive int, got {value!r}")
+        if isinstance(self.learning_starts, bool) or not isinstance(self.learning_starts, int):
+            raise ValueError(f"DqnConfig.learning_starts must be an int, got {self.learning_starts!r}")
+        if self.learning_starts < 0:
+            raise ValueError(f"DqnConfig.learning_starts must be >= 0, got {self.learning_starts!r}")
+        if self.env_preset not in _PRESETS:
+            raise ValueError(f"DqnConfig.env_preset must be one of {_PRESETS}, got {self.env_preset!r}")
+        if self.collision_mode not in _COLLISION_MODES:
+            raise ValueError(
+                f"DqnConfig.collision_mode must be one of {_COLLISION_MODES}, got {self.collision_mode!r}"
+            )
+        if not self.net_arch or any(isinstance(h, bool) or not isinstance(h, int) or h <= 0 for h in self.net_arch):
+            raise ValueError(f"DqnConfig.net_arch must be positive ints, got {self.net_arch!r}")
+        if self.target_dim % 4 != 0:
+            raise ValueError(f"DqnConfig.target_dim must be divisible by 4 (attention heads), got {self.target_dim}")
+        for name in ("learning_rate", "max_grad_norm"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"DqnConfig.{name} must be a finite number > 0, got {value!r}")
+        for name in ("gamma", "exploration_fraction", "exploration_initial_eps", "exploration_final_eps"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
+                raise ValueError(f"DqnConfig.{name} must be in [0, 1], got {value!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DqnConfig:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"DqnConfig got unknown fields {unknown}")
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        return cls(**values)

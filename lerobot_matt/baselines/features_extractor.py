@@ -1,0 +1,59 @@
+"""stable-baselines3 features extractor of the DQN baseline: compact ego-map CNN + matt_diff target encoder.
+
+Map: a small strided CNN instead of the matt_diff Performer map encoder. The Performer costs ~2.4 GFLOP
+per frame, and DQN evaluates its network on every env step and on 2 x batch observations per gradient
+step, which would bring training on two shared CPU cores to a crawl; a flattened CNN also keeps the
+wall layout spatially explicit for the Q-values. The reference DQN also used a small CNN (Conv k4 s3 /
+k3 s2 over the 128 x 128 map).
+Targets: the matt_diff ``TargetEncoder`` itself (agent-frame slot features, masked set attention, mean
+pooling), smaller; the reference DQN fed the raw global pose and slots instead.
+"""
+
+from __future__ import annotations
+
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import Tensor, nn
+
+from lerobot_matt.policies.matt_diff.encoders.target_encoder import TargetEncoder, TargetEncoderConfig
+
+class TrackingFeaturesExtractor(BaseFeaturesExtractor):
+    """Features of the DQN Q-network over the :mod:`~lerobot_matt.baselines.dqn_observation` space."""
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        map_embed_dim: int = 256,
+        target_encoder: TargetEncoderConfig | None = None,
+    ) -> None:
+        if map_embed_dim < 1:
+            raise ValueError(f"map_embed_dim must be >= 1, got {map_embed_dim}")
+        target_cfg = target_encoder or TargetEncoderConfig(dim=128, n_layers=1, ff_dim=256, dropout=0.0)
+        super().__init__(observation_space, features_dim=map_embed_dim + target_cfg.dim)
+        ego_space = observation_space.spaces["ego_map"]
+        assert ego_space.shape is not None
+        channels = ego_space.shape[0]
+        self.cnn = nn.Sequential(
+            nn.Conv2d(channels, 32, kernel_size=5, stride=2, padding=2),
+            nn.ReLU(),
+            nn.Conv2d(32, 64, kernel_size=3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(64, 64, kernel_size=3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(64, 64, kernel_size=3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        with torch.no_grad():
+            n_flat = self.cnn(torch.zeros(1, *ego_space.shape)).shape[1]
+        self.map_head = nn.Sequential(nn.Linear(n_flat, map_embed_dim), nn.ReLU())
+        self.target_encoder = TargetEncoder(target_cfg)
+
+    def forward(self, observations: dict[str, Tensor]) -> Tensor:
+        # SB3's preprocess_obs already scaled the uint8 ego map to [0, 1].
+        z_map = self.map_head(self.cnn(observations["ego_map"]))
+        z_targets = self.target_encoder(
+            observations["targets"], observations["target_mask"], observations["agent_pos"]
+        )
+        return torch.cat([z_map, z_targets], dim=-1)

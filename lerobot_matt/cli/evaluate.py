@@ -1,0 +1,101 @@
+"""``lerobot-matt evaluate``: compare methods on the same episodes; tables, CSV/JSON and the figures."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from lerobot_matt.evaluation.config import EvaluateConfig
+
+EXAMPLE = (
+    "lerobot-matt evaluate --map ../shared/maps/evaluation_map.png --episodes 20 --seeds 57-76 "
+    "--methods matt_diff=CKPT,bc=CKPT,dqn=ZIP,frontier,uncertainty,time,stationary,never_detect "
+    "--protocol reference --max-steps 1000 --workers 2 --out outputs/eval"
+)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    from lerobot_matt.evaluation.methods import method_kinds
+
+    kinds = method_kinds()
+    listing = "; ".join(f"{k.name}{'=CKPT' if k.needs_checkpoint else ''}" for k in kinds.values())
+    parser = subparsers.add_parser(
+        "evaluate",
+        help="evaluate methods on the same episodes (paper Table, behaviour metrics, figures)",
+        description=f"{__doc__}\n\nmethods: {listing}\n\nexample: {EXAMPLE}",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--map", required=True, help="map: .png / .json path or procedural[:SEED]")
+    parser.add_argument(
+        "--methods",
+        required=True,
+        help="comma-separated; learned ones as name=CHECKPOINT (see the list above)",
+    )
+    parser.add_argument("--seeds", default=None, help="e.g. 57-76 or 1,2,3 (default: 57.. for --episodes)")
+    parser.add_argument("--episodes", type=int, default=None, help="number of episodes (default: all seeds)")
+    parser.add_argument("--protocol", choices=("reference", "paper"), default="reference")
+    parser.add_argument("--max-steps", type=int, default=1000, help="env steps per episode (default 1000)")
+    parser.add_argument("--workers", type=int, default=1, help="parallel worker processes (default 1)")
+    parser.add_argument("--out", type=Path, default=Path("outputs/evaluate"), help="output directory")
+    parser.add_argument("--plot-episode", type=int, default=0, help="episode index drawn in the figures")
+    parser.add_argument("--snapshots", type=int, default=4, help="trajectory snapshots per method")
+    parser.add_argument("--device", default="cpu", help="torch device of the learned policies")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run)
+
+
+def build_config(args: argparse.Namespace) -> EvaluateConfig:
+    from lerobot_matt.evaluation.config import (
+        EvaluateConfig,
+        EvaluationInputError,
+        parse_methods,
+        parse_seeds,
+    )
+
+    if args.seeds is not None:
+        seeds = parse_seeds(args.seeds)
+        if args.episodes is not None:
+            if args.episodes > len(seeds):
+                raise EvaluationInputError(
+                    f"--episodes {args.episodes} exceeds the {len(seeds)} seeds of --seeds"
+                )
+            seeds = seeds[: args.episodes]
+    else:
+        n = 20 if args.episodes is None else args.episodes
+        if n < 1:
+            raise EvaluationInputError(f"--episodes must be >= 1, got {n}")
+        seeds = tuple(range(57, 57 + n))
+    return EvaluateConfig(
+        map_spec=args.map,
+        methods=parse_methods(args.methods),
+        seeds=seeds,
+        protocol=args.protocol,
+        max_steps=args.max_steps,
+        workers=args.workers,
+        out_dir=args.out,
+        plot_episode=args.plot_episode,
+        n_snapshots=args.snapshots,
+        device=args.device,
+        progress=not args.no_progress,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    from lerobot_matt.evaluation.config import EvaluationInputError
+    from lerobot_matt.evaluation.runner import evaluate
+
+    try:
+        cfg = build_config(args)
+        out = evaluate(cfg)
+    except EvaluationInputError as exc:
+        print(f"lerobot-matt evaluate: error: {exc}", file=sys.stderr)
+        return 2
+    print((cfg.out_dir / "results.md").read_text(encoding="utf-8"))
+    for name, path in out.files.items():
+        print(f"{name}: {path}")
+    return 0

@@ -1,0 +1,141 @@
+"""``lerobot-matt perf experts``: run the three experts and report coverage, tracking, collisions, timings.
+
+Example: ``lerobot-matt perf experts --map ../shared/maps/evaluation_map.png --episodes 20 --json``.
+Each ``--map`` is a ``.png``/``.json`` path or ``procedural:SEED``; seeds are ``--seed + i``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+from typing import Any
+
+import numpy as np
+
+
+def _env_factory(backend: str, map_spec: str) -> Any:
+    from lerobot_matt.dataset_builders.experts.rollout import WorldEnv
+    from lerobot_matt.envs.world import AgentParams, WorldParams, load_map
+
+    if backend in ("auto", "env"):
+        try:
+            import gymnasium as gym
+
+            import lerobot_matt  # noqa: F401  (registers the gym id)
+
+            return gym.make("lerobot_matt/Tracking-v0", map=map_spec, collision_mode="block")
+        except Exception as e:  # the env may not accept these kwargs (or exist) in a partial checkout
+            if backend == "env":
+                raise
+            print(
+                f"[perf experts] gym env unavailable ({type(e).__name__}: {e}); using --backend world",
+                file=sys.stderr,
+            )
+    occ = load_map(map_spec)
+    # Reference dynamics (momentum 0.5, heading smoothing 0.3), block collisions.
+    params = WorldParams(agent=AgentParams(momentum=0.5, heading_smoothing=0.3, collision_mode="block"))
+    return WorldEnv(occ, params)
+
+
+def summarise(stats: list[Any]) -> dict[str, Any]:
+    """Aggregate the ``EpisodeStats`` of one expert."""
+    vis = [v for s in stats for v in s.visible_80]
+    rrt = [q for s in stats for q in s.rrt_ms]
+    curves = np.array([s.coverage_curve for s in stats if s.coverage_curve], dtype=float) if stats else None
+    return {
+        "episodes": len(stats),
+        "coverage_mean": float(np.mean([s.coverage for s in stats])),
+        "coverage_min": float(np.min([s.coverage for s in stats])),
+        "coverage_curve_mean": curves.mean(axis=0).round(4).tolist()
+        if curves is not None and curves.size
+        else [],
+        "collisions": int(sum(s.collisions for s in stats)),
+        "targets": int(sum(s.n_targets for s in stats)),
+        "ever_detected": int(sum(s.ever_detected for s in stats)),
+        "visible_80_mean": float(np.mean(vis)) if vis else float("nan"),
+        "redetections_20": int(sum(s.redetections_20 for s in stats)),
+        "mean_sum_logdet": float(np.mean([s.mean_sum_logdet for s in stats])),
+        "track_fraction": float(np.mean([s.track_fraction for s in stats])),
+        "decision_ms_median": float(np.median([s.decision_ms for s in stats])),
+        "decision_ms_max": float(np.max([s.decision_ms for s in stats])),
+        "env_ms_median": float(np.median([s.env_ms for s in stats])),
+        "episode_s_median": float(np.median([s.episode_s for s in stats])),
+        "rrt_queries": len(rrt),
+        "rrt_ms_median": float(np.median(rrt)) if rrt else float("nan"),
+        "rrt_ms_p95": float(np.percentile(rrt, 95)) if rrt else float("nan"),
+        "rrt_ms_max": float(np.max(rrt)) if rrt else float("nan"),
+        "fallbacks": int(sum(s.fallbacks for s in stats)),
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from tqdm import tqdm
+
+    from lerobot_matt.dataset_builders.experts import make_expert
+    from lerobot_matt.dataset_builders.experts.rollout import run_episode
+
+    names = [n.strip() for n in args.experts.split(",") if n.strip()]
+    result: dict[str, Any] = {
+        "maps": args.map,
+        "episodes_per_map": args.episodes,
+        "steps": args.steps,
+        "seed": args.seed,
+        "experts": {},
+        "per_map": {},
+    }
+    all_stats: dict[str, list[Any]] = {n: [] for n in names}
+    total = len(args.map) * len(names) * args.episodes
+    with tqdm(total=total, desc="perf experts", file=sys.stderr, disable=args.quiet) as bar:
+        for map_spec in args.map:
+            env = _env_factory(args.backend, map_spec)
+            result["per_map"][map_spec] = {}
+            for name in names:
+                expert = make_expert(name)
+                stats = []
+                for i in range(args.episodes):
+                    stats.append(run_episode(expert, env, args.seed + i, args.steps, map_name=map_spec))
+                    bar.update(1)
+                all_stats[name].extend(stats)
+                result["per_map"][map_spec][name] = summarise(stats)
+                if args.per_episode:
+                    result["per_map"][map_spec][name]["episodes_detail"] = [
+                        {k: v for k, v in dataclasses.asdict(s).items() if k != "rrt_ms"} for s in stats
+                    ]
+    for name in names:
+        result["experts"][name] = summarise(all_stats[name])
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for name, s in result["experts"].items():
+            print(
+                f"{name:12s} cov {s['coverage_mean']:.3f} (min {s['coverage_min']:.3f})  "
+                f"vis80 {s['visible_80_mean']:.3f}  redet20 {s['redetections_20']}  "
+                f"logdet {s['mean_sum_logdet']:.2f}  track {s['track_fraction']:.2f}  "
+                f"coll {s['collisions']}  dec {s['decision_ms_median']:.2f} ms  "
+                f"rrt med {s['rrt_ms_median']:.2f} p95 {s['rrt_ms_p95']:.2f} ms  "
+                f"episode {s['episode_s_median']:.2f} s"
+            )
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser("experts", help="benchmark the three expert planners")
+    p.add_argument("--map", action="append", required=True, help="map spec (repeatable)")
+    p.add_argument("--episodes", type=int, default=3)
+    p.add_argument("--steps", type=int, default=1000)
+    p.add_argument("--seed", type=int, default=57)
+    p.add_argument("--experts", default="frontier,uncertainty,time")
+    p.add_argument(
+        "--backend",
+        choices=("auto", "env", "world"),
+        default="auto",
+        help="the gym env (ego maps included) or the bare world functions",
+    )
+    p.add_argument("--per-episode", action="store_true", help="include per-episode figures in the JSON")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)

@@ -1,0 +1,132 @@
+"""Configuration of ``lerobot-matt evaluate``: which methods, which episodes, which protocol."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+Protocol = Literal["reference", "paper"]
+PROTOCOLS: tuple[str, ...] = ("reference", "paper")
+
+
+class EvaluationInputError(ValueError):
+    """Bad evaluator input (unknown method, missing or mismatched checkpoint, unloadable map, ...)."""
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """One row of the comparison: a registered method kind and, for learned kinds, its checkpoint.
+
+    Attributes:
+        kind: the registry name (``matt_diff``, ``bc``, ``dqn``, ``frontier``, ``stationary``, ...).
+        checkpoint: a LeRobot ``pretrained_model`` directory or an SB3 ``.zip`` (learned kinds only).
+    """
+
+    kind: str
+    checkpoint: Path | None = None
+
+    def __post_init__(self) -> None:
+        if not re.fullmatch(r"[a-z][a-z0-9_]*", self.kind):
+            raise EvaluationInputError(f"MethodSpec.kind must be a lower-case identifier, got {self.kind!r}")
+
+    @property
+    def label(self) -> str:
+        return self.kind
+
+
+@dataclass(frozen=True)
+class EvaluateConfig:
+    """Everything ``lerobot-matt evaluate`` needs.
+
+    Attributes:
+        map_spec: a ``.png`` / ``.json`` path or ``procedural[:SEED]`` (``load_map`` syntax).
+        methods: the rows, in the order they are reported.
+        seeds: one episode per seed; every method sees the same spawns and target trajectories.
+        protocol: ``reference`` (the released code's evaluation: collision freeze, momentum 0.5, no
+            measurement noise, fixed target sigmas) or ``paper`` (the paper's text).
+        max_steps: env steps per episode (the spawn state is recorded too, so T = max_steps + 1).
+        workers: parallel worker processes (1 = run in this process).
+        out_dir: where results.{md,csv,json} and the plots go.
+        plot_episode: index into ``seeds`` of the episode drawn in the figures.
+        n_snapshots: trajectory snapshots per method in the trajectory figure.
+        device: torch device of the learned policies.
+        progress: show a progress bar.
+    """
+
+    map_spec: str
+    methods: tuple[MethodSpec, ...]
+    seeds: tuple[int, ...]
+    protocol: Protocol = "reference"
+    max_steps: int = 1000
+    workers: int = 1
+    out_dir: Path = field(default_factory=lambda: Path("outputs/evaluate"))
+    plot_episode: int = 0
+    n_snapshots: int = 4
+    device: str = "cpu"
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.map_spec:
+            raise EvaluationInputError("EvaluateConfig.map_spec must not be empty")
+        if not self.methods:
+            raise EvaluationInputError("EvaluateConfig.methods must name at least one method")
+        labels = [m.label for m in self.methods]
+        duplicates = sorted({x for x in labels if labels.count(x) > 1})
+        if duplicates:
+            raise EvaluationInputError(f"EvaluateConfig.methods lists {duplicates} more than once")
+        if not self.seeds:
+            raise EvaluationInputError("EvaluateConfig.seeds must hold at least one seed")
+        if len(set(self.seeds)) != len(self.seeds):
+            raise EvaluationInputError(f"EvaluateConfig.seeds has duplicates: {self.seeds}")
+        if any(s < 0 for s in self.seeds):
+            raise EvaluationInputError(f"EvaluateConfig.seeds must be >= 0, got {self.seeds}")
+        if self.protocol not in PROTOCOLS:
+            raise EvaluationInputError(
+                f"EvaluateConfig.protocol must be one of {PROTOCOLS}, got {self.protocol!r}"
+            )
+        for name in ("max_steps", "workers", "n_snapshots"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise EvaluationInputError(f"EvaluateConfig.{name} must be an int >= 1, got {value!r}")
+        if not 0 <= self.plot_episode < len(self.seeds):
+            raise EvaluationInputError(
+                f"EvaluateConfig.plot_episode must index the {len(self.seeds)} seeds, "
+                f"got {self.plot_episode!r}"
+            )
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """``"57-76"`` -> 57..76 inclusive; ``"1,5,9"`` -> those; ranges and lists can be mixed."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        match = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
+        if match is None:
+            raise EvaluationInputError(f"--seeds: cannot parse {part!r} (use e.g. 57-76 or 1,2,3)")
+        lo = int(match.group(1))
+        hi = int(match.group(2)) if match.group(2) is not None else lo
+        if hi < lo:
+            raise EvaluationInputError(f"--seeds: empty range {part!r}")
+        seeds.extend(range(lo, hi + 1))
+    return tuple(seeds)
+
+
+def parse_methods(text: str) -> tuple[MethodSpec, ...]:
+    """``"matt_diff=CKPT,frontier,stationary"`` -> method specs (checkpoint after ``=``)."""
+    specs: list[MethodSpec] = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        kind, sep, path = part.partition("=")
+        if sep and not path:
+            raise EvaluationInputError(f"--methods: {kind!r} has '=' but no checkpoint path")
+        try:
+            specs.append(MethodSpec(kind=kind.strip(), checkpoint=Path(path).expanduser() if path else None))
+        except EvaluationInputError as exc:
+            raise EvaluationInputError(f"--methods: bad method name {kind!r} ({exc})") from exc
+    if not specs:
+        raise EvaluationInputError("--methods must name at least one method")
+    return tuple(specs)

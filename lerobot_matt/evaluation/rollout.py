@@ -1,0 +1,127 @@
+"""Run one method for one episode on the tracking env and record what the metrics need."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Collection
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from lerobot_matt.envs.world import kalman
+from lerobot_matt.evaluation.methods import Method
+from lerobot_matt.evaluation.record import EpisodeRecord, RecordBuilder, Snapshot
+
+
+def _row(base: Any, info: dict[str, Any], reward: float) -> dict[str, Any]:
+    ws = base.world_state
+    exists = np.asarray(info["target_exists"], dtype=bool)
+    return {
+        "target_pos": np.asarray(info["target_pos"], dtype=np.float64),
+        "exists": exists,
+        "mu": ws.mu,
+        "cov": ws.cov,
+        "detected": ws.detected & exists,
+        "detected_now": ws.detected_now & exists,
+        "pose": ws.pose,
+        "collided": bool(ws.collided),
+        "frozen": bool(ws.frozen),
+        "explored": float(info["explored_fraction"]),
+        "reward": float(reward),
+    }
+
+
+def _snapshot(base: Any, row: dict[str, Any], step: int) -> Snapshot:
+    ws = base.world_state
+    return Snapshot(
+        step=step,
+        pose=np.array(ws.pose, copy=True),
+        known=np.array(ws.known, dtype=bool, copy=True),
+        fov_mask=np.array(ws.fov_mask, dtype=bool, copy=True),
+        target_pos=row["target_pos"].copy(),
+        exists=row["exists"].copy(),
+        mu=np.array(ws.mu, copy=True),
+        cov=np.array(ws.cov, copy=True),
+        detected=row["detected"].copy(),
+    )
+
+
+def apply_prior_only(record: EpisodeRecord, base: Any) -> EpisodeRecord:
+    """Replace the beliefs by the Kalman prior predicted t times and drop every detection.
+
+    This is the ``never_detect`` reference row (spec 7.5): what the metrics say about an agent that never
+    sees anything, computed with the env's own prior and hypothesised process noise.
+    """
+    params = base.params.kalman
+    occupancy = base.occupancy
+    k = record.mu.shape[1]
+    mu0, cov0 = kalman.prior(params, k, occupancy.width, occupancy.height)
+    steps = np.arange(record.mu.shape[0], dtype=np.float64)
+    cov = np.broadcast_to(cov0, record.cov.shape).copy()
+    cov[..., 0, 0] += steps[:, None] * params.process_noise[0]
+    cov[..., 1, 1] += steps[:, None] * params.process_noise[1]
+    record.mu = np.broadcast_to(mu0, record.mu.shape).copy()
+    record.cov = cov
+    record.detected = np.zeros_like(record.detected)
+    record.detected_now = np.zeros_like(record.detected_now)
+    record.snapshots = [
+        Snapshot(
+            step=s.step,
+            pose=s.pose,
+            known=s.known,
+            fov_mask=np.zeros_like(s.fov_mask),
+            target_pos=s.target_pos,
+            exists=s.exists,
+            mu=mu0.copy(),
+            cov=cov[s.step].copy(),
+            detected=np.zeros_like(s.detected),
+        )
+        for s in record.snapshots
+    ]
+    return record
+
+
+def run_episode(
+    env: gym.Env,
+    method: Method,
+    *,
+    method_name: str,
+    seed: int,
+    episode: int,
+    max_steps: int,
+    snapshot_steps: Collection[int] = (),
+    prior_only: bool = False,
+) -> EpisodeRecord:
+    """One episode: ``env.reset(seed=seed)``, then ``max_steps`` steps or until the env ends it.
+
+    The spawn state is recorded as timestep 0 (the reference records it too), so a full episode has
+    ``max_steps + 1`` rows. ``snapshot_steps`` are the timesteps copied in full for the figures; the last
+    recorded timestep is snapshotted as well when it is earlier than the largest requested one.
+    """
+    start = time.perf_counter()
+    obs, info = env.reset(seed=seed)
+    method.reset(seed)
+    base = env.unwrapped
+    builder = RecordBuilder()
+    wanted = set(int(s) for s in snapshot_steps)
+    row = _row(base, info, 0.0)
+    builder.append(**row)
+    if 0 in wanted:
+        builder.snapshots.append(_snapshot(base, row, 0))
+    terminated = truncated = False
+    for t in range(1, max_steps + 1):
+        action = method.act(obs, env)
+        obs, reward, terminated, truncated, info = env.step(action)
+        row = _row(base, info, float(reward))
+        builder.append(**row)
+        if t in wanted:
+            builder.snapshots.append(_snapshot(base, row, t))
+        if terminated or truncated:
+            break
+    if wanted and builder.snapshots and builder.snapshots[-1].step < t < max(wanted):
+        builder.snapshots.append(_snapshot(base, row, t))
+    record = builder.build(
+        method_name, seed, episode, bool(terminated), bool(truncated), time.perf_counter() - start
+    )
+    return apply_prior_only(record, base) if prior_only else record

@@ -1,0 +1,223 @@
+"""Orchestration of ``lerobot-matt evaluate``: validate everything, run the episodes in parallel
+processes (same seeds -> same spawns and target trajectories for every method), then aggregate, write
+the tables and draw the figures."""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import time
+from concurrent.futures import FIRST_EXCEPTION, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, cast
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from lerobot_matt.evaluation.config import EvaluateConfig, EvaluationInputError, MethodSpec
+from lerobot_matt.evaluation.env_factory import make_eval_env
+from lerobot_matt.evaluation.episode_metrics import EpisodeResult, evaluate_record
+from lerobot_matt.evaluation.methods import Method, get_method_kind, validate_spec
+from lerobot_matt.evaluation.rollout import run_episode
+from lerobot_matt.evaluation.summary import MethodSummary, summarize_method
+from lerobot_matt.evaluation.writers import write_results
+
+logger = logging.getLogger(__name__)
+
+REFERENCE_COV_CAP_PX = 250.0  # eval_core.clip_cov2d of the released code
+
+
+@dataclass(frozen=True)
+class EpisodeTask:
+    """One (method, seed) episode; ``snapshot_steps`` is non-empty only for the plotted episode."""
+
+    spec: MethodSpec
+    seed: int
+    episode: int
+    snapshot_steps: tuple[int, ...] = ()
+
+
+@dataclass
+class EvaluationOutput:
+    """What ``evaluate`` returns: the per-method summaries, the episodes and the written files."""
+
+    summaries: list[MethodSummary]
+    episodes: list[EpisodeResult]
+    files: dict[str, Path] = field(default_factory=dict)
+    wall_s: float = 0.0
+
+
+def validate_inputs(cfg: EvaluateConfig) -> None:
+    """Fail before any episode runs, naming the culprit: unknown methods, checkpoints, the map, the env."""
+    for spec in cfg.methods:
+        validate_spec(spec)
+    env = make_eval_env(cfg.map_spec, cfg.protocol, cfg.max_steps)
+    env.close()
+
+
+def snapshot_steps(max_steps: int, n: int) -> tuple[int, ...]:
+    """``n`` evenly spaced timesteps ending at ``max_steps`` (e.g. 250, 500, 750, 1000)."""
+    return tuple(sorted({round(max_steps * (i + 1) / n) for i in range(n)}))
+
+
+def plan_tasks(cfg: EvaluateConfig) -> list[EpisodeTask]:
+    """Episode-major order, so the progress bar advances through all methods together."""
+    shots = snapshot_steps(cfg.max_steps, cfg.n_snapshots)
+    return [
+        EpisodeTask(spec, seed, i, shots if i == cfg.plot_episode else ())
+        for i, seed in enumerate(cfg.seeds)
+        for spec in cfg.methods
+    ]
+
+
+class _Worker:
+    """Per-process cache of the env and the built methods (checkpoints load once per process)."""
+
+    def __init__(self, cfg: EvaluateConfig) -> None:
+        self.cfg = cfg
+        self.env: gym.Env | None = None
+        self.methods: dict[MethodSpec, Method] = {}
+
+    def run(self, task: EpisodeTask) -> EpisodeResult:
+        if self.env is None:
+            self.env = make_eval_env(self.cfg.map_spec, self.cfg.protocol, self.cfg.max_steps)
+        kind = get_method_kind(task.spec.kind)
+        if task.spec not in self.methods:
+            self.methods[task.spec] = kind.build(task.spec, self.cfg.device)
+        record = run_episode(
+            self.env,
+            self.methods[task.spec],
+            method_name=task.spec.label,
+            seed=task.seed,
+            episode=task.episode,
+            max_steps=self.cfg.max_steps,
+            snapshot_steps=task.snapshot_steps,
+            prior_only=kind.prior_only,
+        )
+        base: Any = self.env.unwrapped
+        sigma_bar = float(base.params.kalman.sigma_bar_px)
+        return evaluate_record(record, sigma_bar_px=sigma_bar, cov_cap_px=REFERENCE_COV_CAP_PX)
+
+
+_WORKER: _Worker | None = None
+
+
+def _init_worker(cfg: EvaluateConfig) -> None:
+    global _WORKER
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # only the learned methods need torch
+        pass
+    _WORKER = _Worker(cfg)
+
+
+def _run_task(task: EpisodeTask) -> EpisodeResult:
+    assert _WORKER is not None, "worker not initialised"
+    try:
+        return _WORKER.run(task)
+    except Exception as exc:
+        raise RuntimeError(f"method {task.spec.label!r}, seed {task.seed} failed: {exc!r}") from exc
+
+
+def _run_serial(cfg: EvaluateConfig, tasks: list[EpisodeTask], bar: tqdm) -> list[EpisodeResult]:
+    _init_worker(cfg)
+    results = []
+    for task in tasks:
+        bar.set_postfix_str(f"{task.spec.label} seed {task.seed}")
+        results.append(_run_task(task))
+        bar.update(1)
+    return results
+
+
+def _run_parallel(cfg: EvaluateConfig, tasks: list[EpisodeTask], bar: tqdm) -> list[EpisodeResult]:
+    # forkserver: a clean interpreter per worker (no inherited torch threads or open files).
+    ctx = mp.get_context("forkserver")
+    results: list[EpisodeResult] = []
+    with ProcessPoolExecutor(
+        max_workers=cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(cfg,)
+    ) as pool:
+        pending: set[Future[EpisodeResult]] = {pool.submit(_run_task, t) for t in tasks}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_EXCEPTION)
+            for fut in done:
+                exc = fut.exception()
+                if exc is not None:
+                    for other in pending:
+                        other.cancel()
+                    raise exc
+                result = fut.result()
+                results.append(result)
+                bar.set_postfix_str(f"{result.method} seed {result.seed}")
+                bar.update(1)
+    return results
+
+
+def evaluate(cfg: EvaluateConfig) -> EvaluationOutput:
+    """Validate, run every (method, seed) episode, aggregate, write results and figures to ``out_dir``."""
+    start = time.perf_counter()
+    validate_inputs(cfg)
+    tasks = plan_tasks(cfg)
+    workers = min(cfg.workers, len(tasks))
+    with tqdm(total=len(tasks), desc="evaluate", unit="episode", disable=not cfg.progress) as bar:
+        if workers <= 1:
+            results = _run_serial(cfg, tasks, bar)
+        else:
+            results = _run_parallel(cfg, tasks, bar)
+    summaries = [summarize_method(s.label, [r for r in results if r.method == s.label]) for s in cfg.methods]
+    meta: dict[str, Any] = {
+        "map": cfg.map_spec,
+        "protocol": cfg.protocol,
+        "seeds": list(cfg.seeds),
+        "seeds_text": _seeds_text(cfg.seeds),
+        "n_episodes": len(cfg.seeds),
+        "max_steps": cfg.max_steps,
+        "methods": [
+            {"kind": s.kind, "checkpoint": str(s.checkpoint) if s.checkpoint else None} for s in cfg.methods
+        ],
+        "plot_episode": cfg.plot_episode,
+        "workers": workers,
+        "wall_s": time.perf_counter() - start,
+    }
+    files = write_results(cfg.out_dir, summaries, results, meta)
+    from lerobot_matt.evaluation.plots import plot_nll_over_time, plot_trajectories
+
+    plotted = sorted((r for r in results if r.episode == cfg.plot_episode), key=lambda r: _order(cfg, r))
+    files["nll_plot"] = plot_nll_over_time(plotted, cfg.out_dir / "nll_over_time.png")
+    env = make_eval_env(cfg.map_spec, cfg.protocol, cfg.max_steps)
+    try:
+        files["trajectory_plot"] = plot_trajectories(
+            plotted, cast(Any, env.unwrapped).occupancy, cfg.out_dir / "trajectories.png"
+        )
+    finally:
+        env.close()
+    return EvaluationOutput(
+        summaries=summaries, episodes=results, files=files, wall_s=time.perf_counter() - start
+    )
+
+
+def _order(cfg: EvaluateConfig, result: EpisodeResult) -> int:
+    return [s.label for s in cfg.methods].index(result.method)
+
+
+def _seeds_text(seeds: tuple[int, ...]) -> str:
+    arr = np.asarray(seeds)
+    if arr.size > 1 and np.all(np.diff(arr) == 1):
+        return f"{arr[0]}..{arr[-1]}"
+    return ", ".join(str(s) for s in seeds)
+
+
+__all__ = [
+    "EpisodeTask",
+    "EvaluationInputError",
+    "EvaluationOutput",
+    "evaluate",
+    "plan_tasks",
+    "validate_inputs",
+]

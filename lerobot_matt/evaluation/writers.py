@@ -1,0 +1,225 @@
+"""results.md (tables ready to paste), results.csv (long form), episodes.csv and results.json."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from lerobot_matt.envs.world import metrics as M
+from lerobot_matt.evaluation.episode_metrics import BEHAVIOUR_METRICS, EpisodeResult
+from lerobot_matt.evaluation.stats import EpisodeStat
+from lerobot_matt.evaluation.summary import PAPER_METRICS, MethodSummary
+
+_TITLES = {"rmse": "RMSE [px]", "nll": "NLL", "entropy": "Entropy"}
+
+
+def _num(x: float, digits: int = 3) -> str:
+    return "n/a" if not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _pm(mean: float, std: float, digits: int = 3) -> str:
+    if not math.isfinite(mean):
+        return "n/a"
+    return _num(mean, digits) if not math.isfinite(std) else f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+def _stat_cell(s: EpisodeStat, digits: int = 3, n_total: int | None = None) -> str:
+    cell = _pm(s.mean, s.std, digits)
+    if math.isfinite(s.ci_low):
+        cell += f" [{s.ci_low:.{digits}f}, {s.ci_high:.{digits}f}]"
+    if n_total is not None and s.n != n_total:
+        cell += f" (n={s.n})"
+    return cell
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return lines
+
+
+def markdown_report(summaries: Sequence[MethodSummary], meta: Mapping[str, Any]) -> str:
+    """The whole results.md text."""
+    lines = [
+        "# Evaluation results",
+        "",
+        f"map `{meta['map']}` · protocol `{meta['protocol']}` · {meta['n_episodes']} episodes "
+        f"(seeds {meta['seeds_text']}) · {meta['max_steps']} steps + the spawn state",
+        "",
+        "## The paper's Table (reference aggregation)",
+        "",
+        "Per target: time average over every recorded timestep, detected or not (undetected: the "
+        "Kalman prior, covariance eigenvalues clipped to 250²); pooled over all targets of all episodes; "
+        "mean ± population std; N = targets. This is how the paper's Table was computed "
+        "(REFERENCE_SPEC §7.3).",
+        "",
+    ]
+    rows = []
+    for s in summaries:
+        t = s.reference_table
+        rows.append([s.method, str(t["rmse"].n)] + [_pm(t[k].mean, t[k].std) for k in PAPER_METRICS])
+    lines += _table(["Method", "N", "RMSE [px]", "NLL", "Entropy"], rows)
+    lines += [
+        "",
+        "## The paper's formulas (per step, averaged over the episode)",
+        "",
+        "Per step: RMSE = mean ||y - mu|| over the detected set I^(D) (steps without a detection are "
+        "skipped; n = episodes with one), NLL and entropy summed over the targets with undetected ones "
+        "as N(0, Σ̄) (entropy as the paper writes it: log det). Mean ± std over episodes [95 % CI].",
+        "",
+    ]
+    rows = [
+        [s.method, str(s.n_episodes)] + [_stat_cell(s.paper[k], n_total=s.n_episodes) for k in PAPER_METRICS]
+        for s in summaries
+    ]
+    lines += _table(["Method", "Episodes", "RMSE [px]", "NLL", "Entropy"], rows)
+    lines += [
+        "",
+        "## The released eval scripts' per-episode average",
+        "",
+        "Per episode: sqrt(mean squared error), mean NLL and mean entropy over all existing (t, k) pairs "
+        "(reference terms); mean ± std over episodes [95 % CI].",
+        "",
+    ]
+    rows = [
+        [s.method, str(s.n_episodes)] + [_stat_cell(s.reference_episode[k]) for k in PAPER_METRICS]
+        for s in summaries
+    ]
+    lines += _table(["Method", "Episodes", "RMSE [px]", "NLL", "Entropy"], rows)
+    lines += ["", "## Behaviour (mean ± std over episodes [95 % CI])", ""]
+    groups = (
+        ("detected_fraction", "tracked_fraction", "targets_ever_detected", "first_detection_step"),
+        ("explored_fraction", "collisions", "collision_freeze", "freeze_step", "collision_terminated"),
+        ("path_length", "episode_steps"),
+    )
+    for keys in groups:
+        rows = []
+        for s in summaries:
+            row = [s.method]
+            for k in keys:
+                digits = 3 if "fraction" in k or k in ("collision_freeze", "collision_terminated") else 1
+                row.append(_stat_cell(s.behaviour[k], digits, n_total=s.n_episodes))
+            if "targets_ever_detected" in keys:
+                row.append(f"{s.targets_ever_detected} / {s.n_targets}")
+            rows.append(row)
+        header = ["Method", *[BEHAVIOUR_METRICS[k][0] for k in keys]]
+        if "targets_ever_detected" in keys:
+            header.append("ever detected (total)")
+        lines += [*_table(header, rows), ""]
+    lines += [f"* **{short}**: {desc}" for short, desc in BEHAVIOUR_METRICS.values()]
+    lines += [
+        "",
+        f"Wall time per method [s]: {', '.join(f'{s.method} {s.wall_s:.0f}' for s in summaries)}",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _csv_rows(summaries: Sequence[MethodSummary]) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    for s in summaries:
+        for k in PAPER_METRICS:
+            t: M.Summary = s.reference_table[k]
+            rows.append(
+                {
+                    "method": s.method,
+                    "aggregation": "reference_table",
+                    "metric": k,
+                    "mean": t.mean,
+                    "std": t.std,
+                    "ci_low": "",
+                    "ci_high": "",
+                    "n": t.n,
+                }
+            )
+        groups: tuple[tuple[str, Mapping[str, EpisodeStat]], ...] = (
+            ("paper_episode", s.paper),
+            ("reference_episode", s.reference_episode),
+            ("behaviour", s.behaviour),
+        )
+        for name, stats in groups:
+            for k, st in stats.items():
+                rows.append(
+                    {
+                        "method": s.method,
+                        "aggregation": name,
+                        "metric": k,
+                        "mean": st.mean,
+                        "std": st.std,
+                        "ci_low": st.ci_low,
+                        "ci_high": st.ci_high,
+                        "n": st.n,
+                    }
+                )
+    return rows
+
+
+def _episode_row(r: EpisodeResult) -> dict[str, Any]:
+    row: dict[str, Any] = {"method": r.method, "episode": r.episode, "seed": r.seed, "n_targets": r.n_targets}
+    row.update({f"paper_{k}": v for k, v in r.paper.items()})
+    row.update({f"reference_episode_{k}": v for k, v in r.reference_episode.items()})
+    row.update(r.behaviour)
+    row["wall_s"] = r.wall_s
+    return row
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    return x
+
+
+def write_results(
+    out_dir: Path,
+    summaries: Sequence[MethodSummary],
+    episodes: Sequence[EpisodeResult],
+    meta: Mapping[str, Any],
+) -> dict[str, Path]:
+    """Write results.md, results.csv, episodes.csv and results.json; returns their paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "md": out_dir / "results.md",
+        "csv": out_dir / "results.csv",
+        "episodes_csv": out_dir / "episodes.csv",
+        "json": out_dir / "results.json",
+    }
+    paths["md"].write_text(markdown_report(summaries, meta), encoding="utf-8")
+    rows = _csv_rows(summaries)
+    with paths["csv"].open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    ep_rows = [_episode_row(r) for r in sorted(episodes, key=lambda r: (r.method, r.episode))]
+    with paths["episodes_csv"].open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(ep_rows[0]))
+        writer.writeheader()
+        writer.writerows(ep_rows)
+    payload = {
+        "meta": dict(meta),
+        "methods": [
+            {
+                "method": s.method,
+                "n_episodes": s.n_episodes,
+                "n_targets": s.n_targets,
+                "seeds": list(s.seeds),
+                "wall_s": s.wall_s,
+                "reference_table": {k: asdict(v) for k, v in s.reference_table.items()},
+                "paper_episode": {k: asdict(v) for k, v in s.paper.items()},
+                "reference_episode": {k: asdict(v) for k, v in s.reference_episode.items()},
+                "behaviour": {k: asdict(v) for k, v in s.behaviour.items()},
+            }
+            for s in summaries
+        ],
+        "episodes": ep_rows,
+    }
+    paths["json"].write_text(json.dumps(_jsonable(payload), indent=2), encoding="utf-8")
+    return paths

@@ -1,0 +1,50 @@
+"""World-frame -> agent-frame transforms used inside the encoders (the paper's q(x, p)).
+
+Conventions (docs/CONTRACT.md): world pixels, image coordinates (x right, y down), heading ``theta`` in
+radians measured from +x towards +y. The agent frame has +x along the heading, like the ego map, where
+the heading points to +u (to the right).
+
+Shapes: ``...`` is any batch prefix (e.g. ``N = B * T_o`` frames), ``K`` target slots.
+"""
+
+from __future__ import annotations
+
+import torch
+from einops import rearrange
+from torch import Tensor
+
+TARGET_FEATURE_DIM = 5  # mu_x, mu_y, S_xx, S_xy, S_yy (world frame, px / px^2)
+
+
+def rotation_world_to_agent(theta: Tensor) -> Tensor:
+    """theta (...,) -> R (..., 2, 2) with q = R @ (p - agent_xy)."""
+    c, s = torch.cos(theta), torch.sin(theta)
+    row0 = torch.stack([c, s], dim=-1)
+    row1 = torch.stack([-s, c], dim=-1)
+    return torch.stack([row0, row1], dim=-2)
+
+
+def world_to_agent_points(points: Tensor, pose: Tensor) -> Tensor:
+    """points (..., K, 2) world px, pose (..., 3) = (x, y, theta) -> (..., K, 2) agent-frame px."""
+    rot = rotation_world_to_agent(pose[..., 2])  # (..., 2, 2)
+    rel = points - pose[..., None, :2]  # (..., K, 2)
+    return torch.einsum("...ij,...kj->...ki", rot, rel)
+
+
+def world_to_agent_covariances(cov: Tensor, theta: Tensor) -> Tensor:
+    """cov (..., K, 2, 2) world frame, theta (...,) -> R cov R^T (..., K, 2, 2) in the agent frame."""
+    rot = rotation_world_to_agent(theta)[..., None, :, :]  # (..., 1, 2, 2)
+    return rot @ cov @ rot.transpose(-1, -2)
+
+
+def unpack_targets(targets: Tensor) -> tuple[Tensor, Tensor]:
+    """targets (..., K, 5) -> mu (..., K, 2), cov (..., K, 2, 2) (symmetric)."""
+    if targets.shape[-1] != TARGET_FEATURE_DIM:
+        raise ValueError(
+            f"targets must have last dimension {TARGET_FEATURE_DIM} (mu_x, mu_y, S_xx, S_xy, S_yy), "
+            f"got shape {tuple(targets.shape)}"
+        )
+    mu = targets[..., 0:2]
+    sxx, sxy, syy = targets[..., 2], targets[..., 3], targets[..., 4]
+    cov = rearrange(torch.stack([sxx, sxy, sxy, syy], dim=-1), "... (i j) -> ... i j", i=2, j=2)
+    return mu, cov

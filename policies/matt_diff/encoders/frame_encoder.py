@@ -1,0 +1,59 @@
+"""Per-frame fusion: c_t = LayerNorm(Linear([z_map_t, z_target_t])), the conditioning of one observation
+step. Without the map encoder (the paper's ablation) c_t comes from the target embedding alone.
+
+Shapes: ``N`` frames, ``K`` slots, ``D = cond_dim``.
+``FrameEncoder(cfg)(ego_map (N, 4, S, S) | None, targets (N, K, 5), mask (N, K), pose (N, 3)) -> (N, D)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+from torch import Tensor, nn
+
+from lerobot_matt.policies.matt_diff.encoders.map_encoder import MapEncoder, MapEncoderConfig
+from lerobot_matt.policies.matt_diff.encoders.target_encoder import TargetEncoder, TargetEncoderConfig
+
+
+@dataclass(frozen=True)
+class FrameEncoderConfig:
+    """map_encoder: None disables the map branch (ablation). target_encoder: the set encoder.
+    cond_dim: width D of the fused per-step embedding c_t."""
+
+    map_encoder: MapEncoderConfig | None = field(default_factory=MapEncoderConfig)
+    target_encoder: TargetEncoderConfig = field(default_factory=TargetEncoderConfig)
+    cond_dim: int = 128
+
+    def __post_init__(self) -> None:
+        if self.cond_dim <= 0:
+            raise ValueError(f"FrameEncoderConfig.cond_dim must be > 0, got {self.cond_dim}")
+
+
+class FrameEncoder(nn.Module):
+    """Encodes one observation step into c_t. See the module docstring for shapes."""
+
+    def __init__(self, config: FrameEncoderConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.map_encoder = MapEncoder(config.map_encoder) if config.map_encoder is not None else None
+        self.target_encoder = TargetEncoder(config.target_encoder)
+        width = config.target_encoder.dim
+        if config.map_encoder is not None:
+            width += config.map_encoder.embed_dim
+            self.map_norm: nn.Module = nn.LayerNorm(config.map_encoder.embed_dim)
+        else:
+            self.map_norm = nn.Identity()
+        self.fuse = nn.Sequential(nn.Linear(width, config.cond_dim), nn.LayerNorm(config.cond_dim))
+
+    @property
+    def uses_map(self) -> bool:
+        return self.map_encoder is not None
+
+    def forward(self, ego_map: Tensor | None, targets: Tensor, mask: Tensor, pose: Tensor) -> Tensor:
+        parts = [self.target_encoder(targets, mask, pose)]  # (N, E_t)
+        if self.map_encoder is not None:
+            if ego_map is None:
+                raise ValueError("FrameEncoder was built with a map encoder but got ego_map=None")
+            parts.insert(0, self.map_norm(self.map_encoder(ego_map)))  # (N, E_m)
+        return self.fuse(torch.cat(parts, dim=-1))

@@ -1,0 +1,159 @@
+"""Map encoder: CNN with multi-resolution features -> non-overlapping patch tokens -> linear embedding +
+2-D sinusoidal positions + a learned per-resolution embedding -> Performer -> mean pooling.
+
+Shapes: ``N`` frames (``B * T_o`` in the policy), ``C`` ego-map channels (4), ``S`` ego-map side (128),
+``E`` embedding width. ``MapEncoder(cfg)(ego_map (N, C, S, S)) -> (N, E)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import torch
+from einops import rearrange
+from torch import Tensor, nn
+
+from lerobot_matt.policies.matt_diff.encoders.performer import Performer, PerformerConfig
+
+
+@dataclass(frozen=True)
+class MapEncoderConfig:
+    """Sizes of the map encoder.
+
+    in_channels / image_size: the ego map is (in_channels, image_size, image_size).
+    stem_channels: output channels of the stride-2 CNN stages (stage i has side image_size / 2^(i+1)).
+    token_stages: indices of the stages whose feature maps become tokens (multi-resolution).
+    patch_sizes: patch side per token stage (non-overlapping).
+    performer: the transformer; its ``dim`` is the embedding width E.
+    """
+
+    in_channels: int = 4
+    image_size: int = 128
+    stem_channels: tuple[int, ...] = (128, 128, 128)
+    token_stages: tuple[int, ...] = (1, 2)
+    patch_sizes: tuple[int, ...] = (4, 2)
+    performer: PerformerConfig = field(default_factory=PerformerConfig)
+
+    def __post_init__(self) -> None:
+        if self.in_channels <= 0:
+            raise ValueError(f"MapEncoderConfig.in_channels must be > 0, got {self.in_channels}")
+        if not self.stem_channels or any(c <= 0 for c in self.stem_channels):
+            raise ValueError(f"MapEncoderConfig.stem_channels must be positive, got {self.stem_channels}")
+        if not self.token_stages or len(self.token_stages) != len(self.patch_sizes):
+            raise ValueError(
+                f"MapEncoderConfig.token_stages={self.token_stages} and patch_sizes={self.patch_sizes} "
+                "must be non-empty and of equal length"
+            )
+        for stage, patch in zip(self.token_stages, self.patch_sizes, strict=True):
+            if not 0 <= stage < len(self.stem_channels):
+                raise ValueError(
+                    f"MapEncoderConfig.token_stages contains {stage}, outside 0..{len(self.stem_channels) - 1}"
+                )
+            side = self.stage_side(stage)
+            if patch <= 0 or side % patch != 0:
+                raise ValueError(
+                    f"MapEncoderConfig.patch_sizes: patch {patch} does not tile the {side}x{side} features of "
+                    f"stage {stage} (image_size={self.image_size})"
+                )
+
+    def stage_side(self, stage: int) -> int:
+        side = self.image_size
+        for _ in range(stage + 1):
+            if side % 2 != 0:
+                raise ValueError(
+                    f"MapEncoderConfig.image_size={self.image_size} is not divisible by 2^{stage + 1}"
+                )
+            side //= 2
+        return side
+
+    @property
+    def embed_dim(self) -> int:
+        return self.performer.dim
+
+
+def _group_norm(channels: int) -> nn.GroupNorm:
+    groups = math.gcd(8, channels)
+    return nn.GroupNorm(groups, channels)
+
+
+class _ConvStage(nn.Module):
+    """Conv3x3 stride 2 -> GN -> GELU -> depthwise Conv3x3 -> GN -> GELU. (N, Ci, S, S) -> (N, Co, S/2, S/2)."""
+
+    def __init__(self, c_in: int, c_out: int) -> None:
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv2d(c_in, c_out, 3, stride=2, padding=1, bias=False),
+            _group_norm(c_out),
+            nn.GELU(),
+            nn.Conv2d(c_out, c_out, 3, padding=1, groups=c_out, bias=False),
+            _group_norm(c_out),
+            nn.GELU(),
+        )
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.net(x)
+
+
+def sinusoidal_positions_2d(rows: int, cols: int, dim: int) -> Tensor:
+    """(rows * cols, dim) fixed 2-D sine/cosine positions, row-major; dim must be divisible by 4."""
+    if dim % 4 != 0:
+        raise ValueError(f"2-D sinusoidal positions need dim divisible by 4, got {dim}")
+    quarter = dim // 4
+    freq = 10000.0 ** (-torch.arange(quarter, dtype=torch.float32) / max(quarter - 1, 1))
+    r = torch.arange(rows, dtype=torch.float32)[:, None] * freq  # (rows, dim/4)
+    c = torch.arange(cols, dtype=torch.float32)[:, None] * freq  # (cols, dim/4)
+    row_pe = torch.cat([r.sin(), r.cos()], dim=-1)[:, None, :].expand(rows, cols, 2 * quarter)
+    col_pe = torch.cat([c.sin(), c.cos()], dim=-1)[None, :, :].expand(rows, cols, 2 * quarter)
+    return rearrange(torch.cat([row_pe, col_pe], dim=-1), "r c d -> (r c) d")
+
+
+class MapEncoder(nn.Module):
+    """Encodes egocentric maps. ego_map (N, C, S, S) float in [0, 1] -> (N, E)."""
+
+    def __init__(self, config: MapEncoderConfig) -> None:
+        super().__init__()
+        self.config = config
+        # Learnable per-channel affine on the raw [0, 1] channels (cheap input scaling, 2C parameters).
+        self.in_scale = nn.Parameter(torch.ones(config.in_channels, 1, 1))
+        self.in_bias = nn.Parameter(torch.zeros(config.in_channels, 1, 1))
+        chans = (config.in_channels, *config.stem_channels)
+        n_stages = max(config.token_stages) + 1
+        # One stem pass feeds every resolution (the reference runs its stem once per resolution).
+        self.stages = nn.ModuleList([_ConvStage(chans[i], chans[i + 1]) for i in range(n_stages)])
+        e = config.embed_dim
+        self.patch_embed = nn.ModuleList()
+        for stage, patch in zip(config.token_stages, config.patch_sizes, strict=True):
+            self.patch_embed.append(nn.Linear(config.stem_channels[stage] * patch * patch, e))
+            grid = config.stage_side(stage) // patch
+            self.register_buffer(f"pos_{stage}", sinusoidal_positions_2d(grid, grid, e), persistent=False)
+        self.level_embed = nn.Parameter(torch.zeros(len(config.token_stages), e))
+        self.performer = Performer(config.performer)
+
+    @property
+    def n_tokens(self) -> int:
+        cfg = self.config
+        return sum(
+            (cfg.stage_side(s) // p) ** 2 for s, p in zip(cfg.token_stages, cfg.patch_sizes, strict=True)
+        )
+
+    def tokens(self, ego_map: Tensor) -> Tensor:
+        """ego_map (N, C, S, S) -> tokens (N, n_tokens, E) (after the Performer)."""
+        cfg = self.config
+        expected = (cfg.in_channels, cfg.image_size, cfg.image_size)
+        if ego_map.ndim != 4 or tuple(ego_map.shape[1:]) != expected:
+            raise ValueError(f"MapEncoder expects ego_map of shape (N, *{expected}), got {tuple(ego_map.shape)}")
+        x = ego_map * self.in_scale + self.in_bias
+        feats = []
+        for stage in self.stages:
+            x = stage(x)
+            feats.append(x)
+        token_sets = []
+        for level, (stage, patch) in enumerate(zip(cfg.token_stages, cfg.patch_sizes, strict=True)):
+            patches = rearrange(feats[stage], "n c (h p1) (w p2) -> n (h w) (c p1 p2)", p1=patch, p2=patch)
+            pos: Tensor = getattr(self, f"pos_{stage}")
+            token_sets.append(self.patch_embed[level](patches) + pos + self.level_embed[level])
+        return self.performer(torch.cat(token_sets, dim=1))
+
+    def forward(self, ego_map: Tensor) -> Tensor:
+        return self.tokens(ego_map).mean(dim=1)

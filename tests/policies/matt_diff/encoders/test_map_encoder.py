@@ -1,0 +1,58 @@
+import pytest
+import torch
+
+from lerobot_matt.policies.matt_diff.encoders import MapEncoder, MapEncoderConfig, PerformerConfig
+
+
+def small_config(**kw: object) -> MapEncoderConfig:
+    args: dict = {"stem_channels": (8, 8, 8), "performer": PerformerConfig(dim=16, n_heads=2, n_layers=1, n_features=8)}
+    args.update(kw)
+    return MapEncoderConfig(**args)
+
+
+def test_shapes_and_multi_resolution_tokens() -> None:
+    enc = MapEncoder(small_config())
+    x = torch.rand(3, 4, 128, 128)
+    # 32x32 features / patch 4 -> 64 tokens, 16x16 / patch 2 -> 64 tokens.
+    assert enc.n_tokens == 128
+    assert enc.tokens(x).shape == (3, 128, 16)
+    assert enc(x).shape == (3, 16)
+
+
+def test_output_depends_on_the_map() -> None:
+    enc = MapEncoder(small_config()).eval()
+    x = torch.rand(2, 4, 128, 128)
+    y = x.clone()
+    y[:, :, :64] = 0
+    assert not torch.allclose(enc(x), enc(y))
+
+
+def test_other_image_size() -> None:
+    enc = MapEncoder(small_config(image_size=64))
+    assert enc(torch.rand(1, 4, 64, 64)).shape == (1, 16)
+
+
+def test_wrong_shape_names_expected_shape() -> None:
+    enc = MapEncoder(small_config())
+    with pytest.raises(ValueError, match=r"\(4, 128, 128\)"):
+        enc(torch.rand(1, 3, 128, 128))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"token_stages": (1, 3)}, "token_stages"),
+        ({"patch_sizes": (3, 2)}, "patch_sizes"),
+        ({"token_stages": (1,), "patch_sizes": (4, 2)}, "token_stages"),
+        ({"stem_channels": ()}, "stem_channels"),
+    ],
+)
+def test_config_validation(kwargs: dict, field: str) -> None:
+    with pytest.raises(ValueError, match=field):
+        small_config(**kwargs)
+
+
+def test_paper_size_matches_reference_parameter_count() -> None:
+    # REFERENCE_SPEC section 4: the authors' map encoder has 5.70 M parameters.
+    n = sum(p.numel() for p in MapEncoder(MapEncoderConfig()).parameters())
+    assert abs(n - 5.70e6) / 5.70e6 < 0.02

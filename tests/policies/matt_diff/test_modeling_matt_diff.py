@@ -1,0 +1,171 @@
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import torch
+from lerobot.policies.factory import get_policy_class
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
+from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK
+from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
+from lerobot_matt.policies.matt_diff.presets import policy_kwargs
+from tests.policies.matt_diff.conftest import policy_features
+
+Frame = Callable[..., dict[str, torch.Tensor]]
+
+
+def build(cfg: MattDiffConfig, seed: int = 0) -> MattDiffPolicy:
+    torch.manual_seed(seed)
+    return MattDiffPolicy(cfg).eval()
+
+
+def test_factory_finds_policy_by_convention() -> None:
+    assert get_policy_class("matt_diff") is MattDiffPolicy
+
+
+def test_training_forward_and_backward(make_config: Callable[..., MattDiffConfig], make_window: Callable) -> None:
+    cfg = make_config(n_obs_steps=3, horizon=16, n_action_steps=4)
+    policy = build(cfg).train()
+    loss, out = policy.forward(make_window(cfg, batch=3))
+    assert out is None and loss.ndim == 0 and torch.isfinite(loss)
+    loss.backward()
+    enc = policy.diffusion.frame_encoder
+    assert enc.map_encoder is not None
+    for module in (enc.map_encoder, enc.target_encoder, policy.diffusion.unet):
+        assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in module.parameters())
+
+
+def test_global_conditioning_shape(make_config: Callable[..., MattDiffConfig], make_window: Callable) -> None:
+    cfg = make_config(n_obs_steps=3)
+    policy = build(cfg)
+    window = make_window(cfg, batch=2)
+    assert policy.diffusion.encode_observations(window).shape == (2, 3, cfg.cond_dim)
+    assert policy.diffusion._prepare_global_conditioning(window).shape == (2, 3 * cfg.cond_dim)
+
+
+def test_predict_action_chunk_directly(make_config: Callable[..., MattDiffConfig], make_window: Callable, make_frame: Frame) -> None:
+    cfg = make_config(n_obs_steps=2, horizon=16, n_action_steps=5)
+    policy = build(cfg)
+    chunk = policy.predict_action_chunk(make_window(cfg, batch=3))
+    assert chunk.shape == (3, 5, 2) and torch.isfinite(chunk).all()
+    # A single frame is treated like an episode start (repeated T_o times); queues are untouched.
+    frame = make_frame(batch=2)
+    torch.manual_seed(1)
+    single = policy.predict_action_chunk(frame)
+    window = {k: v.unsqueeze(1).repeat(1, 2, *[1] * (v.ndim - 1)) for k, v in frame.items()}
+    torch.manual_seed(1)
+    repeated = policy.predict_action_chunk(window)
+    torch.testing.assert_close(single, repeated)
+    assert all(len(q) == 0 for q in policy._queues.values())
+
+
+def test_select_action_matches_predict_action_chunk(make_config: Callable[..., MattDiffConfig], make_frame: Frame) -> None:
+    cfg = make_config(n_obs_steps=2, n_action_steps=4)
+    policy = build(cfg)
+    frame = make_frame(batch=2)
+    torch.manual_seed(5)
+    chunk = policy.predict_action_chunk(frame)
+    torch.manual_seed(5)
+    first = [policy.select_action(frame) for _ in range(4)]
+    torch.testing.assert_close(torch.stack(first, dim=1), chunk)
+
+
+def test_each_frame_is_encoded_once(make_config: Callable[..., MattDiffConfig], make_frame: Frame) -> None:
+    cfg = make_config(n_obs_steps=3, n_action_steps=4)
+    policy = build(cfg)
+    encoded: list[int] = []
+    policy.diffusion.frame_encoder.register_forward_hook(lambda m, args, out: encoded.append(out.shape[0]))
+    chunks: list[int] = []
+    unet_forward = policy.diffusion.generate_actions_from_embeddings
+
+    def counting(cond: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
+        chunks.append(cond.shape[1])
+        return unet_forward(cond, noise)
+
+    policy.diffusion.generate_actions_from_embeddings = counting  # type: ignore[method-assign]
+    for step in range(10):
+        action = policy.select_action(make_frame(batch=2, seed=step))
+        assert action.shape == (2, 2)
+    # 10 steps -> 10 single-frame encodings of the batch (never the 3-frame window again), 3 chunks.
+    assert encoded == [2] * 10
+    assert chunks == [3, 3, 3]
+    assert len(policy._queues["observation.matt_diff_cond"]) == 3
+    policy.reset()
+    assert all(len(q) == 0 for q in policy._queues.values())
+
+
+def test_cached_embeddings_equal_fresh_encoding(make_config: Callable[..., MattDiffConfig], make_frame: Frame) -> None:
+    cfg = make_config(n_obs_steps=3, n_action_steps=2)
+    policy = build(cfg)
+    frames = [make_frame(batch=1, seed=s) for s in range(4)]
+    for f in frames:
+        policy.select_action(f)
+    cached = torch.stack(list(policy._queues["observation.matt_diff_cond"]), dim=1)
+    window = {k: torch.stack([f[k] for f in frames[1:]], dim=1) for k in frames[0]}
+    torch.testing.assert_close(cached, policy.diffusion.encode_observations(window))
+
+
+def test_ablation_without_map(make_config: Callable[..., MattDiffConfig], make_window: Callable, make_frame: Frame) -> None:
+    feats = policy_features()
+    feats.pop(OBS_EGO_MAP)
+    cfg = make_config(input_features=feats, use_map_encoder=False)
+    policy = build(cfg)
+    assert policy.diffusion.frame_encoder.map_encoder is None
+    assert not any("map_encoder" in k for k in policy.state_dict())
+    window = make_window(cfg)
+    window.pop(OBS_EGO_MAP)
+    loss, _ = policy.train().forward(window)
+    assert torch.isfinite(loss)
+    frame = make_frame()
+    frame.pop(OBS_EGO_MAP)
+    assert policy.eval().select_action(frame).shape == (2, 2)
+
+
+def test_map_changes_the_actions(make_config: Callable[..., MattDiffConfig], make_frame: Frame) -> None:
+    policy = build(make_config())
+    frame = make_frame(batch=1)
+    other = dict(frame)
+    other[OBS_EGO_MAP] = torch.zeros_like(frame[OBS_EGO_MAP])
+    noise = torch.randn(1, 16, 2)
+    assert not torch.allclose(policy.predict_action_chunk(frame, noise), policy.predict_action_chunk(other, noise))
+
+
+def test_bad_batch_names_key_and_shape(make_config: Callable[..., MattDiffConfig], make_frame: Frame, make_window: Callable) -> None:
+    cfg = make_config()
+    policy = build(cfg)
+    frame = make_frame()
+    frame.pop(OBS_TARGET_MASK)
+    with pytest.raises(ValueError, match=r"missing 'observation.target_mask' \(expected shape \(B, K\)\)"):
+        policy.select_action(frame)
+    window = make_window(cfg)
+    window[OBS_EGO_MAP] = window[OBS_EGO_MAP][..., :64, :64]
+    with pytest.raises(ValueError, match=r"'observation.ego_map' has shape .* expected \(B, T_o=2, 4, 128, 128\)"):
+        policy.forward(window)
+
+
+def test_save_load_round_trip(make_config: Callable[..., MattDiffConfig], make_frame: Frame, tmp_path: Path) -> None:
+    cfg = make_config()
+    policy = build(cfg, seed=3)
+    frame = make_frame(batch=2)
+    torch.manual_seed(11)
+    before = torch.stack([policy.select_action(frame) for _ in range(cfg.n_action_steps + 1)])
+    policy.save_pretrained(tmp_path / "ckpt")
+    loaded = MattDiffPolicy.from_pretrained(tmp_path / "ckpt")
+    assert loaded.config.cond_dim == cfg.cond_dim and not loaded.training
+    for key, value in policy.state_dict().items():
+        torch.testing.assert_close(loaded.state_dict()[key], value, rtol=0, atol=0)
+    torch.manual_seed(11)
+    after = torch.stack([loaded.select_action(frame) for _ in range(cfg.n_action_steps + 1)])
+    torch.testing.assert_close(after, before, rtol=0, atol=0)
+
+
+def test_paper_preset_has_about_83m_parameters(make_config: Callable[..., MattDiffConfig]) -> None:
+    cfg = make_config(tiny=False, **{**policy_kwargs("paper"), "device": "cpu"})
+    with torch.device("meta"):
+        policy = MattDiffPolicy(cfg)
+    n = sum(p.numel() for p in policy.parameters())
+    # REFERENCE_SPEC section 4: ~82.9 M in the authors' network.
+    assert 80e6 < n < 86e6, n
+    assert policy.config.n_obs_steps == 6 and policy.diffusion.unet is not None
+    assert OBS_STATE in cfg.input_features and ACTION in cfg.output_features
