@@ -24,9 +24,10 @@ from tqdm import tqdm
 from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.episode import EpisodeRecord, with_stats
 from lerobot_matt.dataset_builders.features import dataset_features
+from lerobot_matt.dataset_builders.journal import journal_path, journaled_indices, read_journal, write_journal
 from lerobot_matt.dataset_builders.plan import EpisodeSpec, make_plan
 from lerobot_matt.dataset_builders.provenance import build_metadata
-from lerobot_matt.dataset_builders.store import DatasetStore, read_build_meta
+from lerobot_matt.dataset_builders.store import DatasetStore, journal_dir, read_build_meta
 
 DEFAULT_SLOTS = 6
 
@@ -46,6 +47,7 @@ class BuildSummary:
     seconds: float
     bytes_on_disk: int
     per_expert_and_map: dict[tuple[str, str], int] = field(default_factory=dict)
+    replayed_episodes: int = 0  # finished before an interruption, written from the journal
 
     @property
     def frames_per_s(self) -> float:
@@ -54,10 +56,16 @@ class BuildSummary:
     def format(self) -> str:
         lines = [
             f"dataset {self.repo_id} in {self.root}",
-            f"  episodes {self.episodes} ({self.new_episodes} new), frames {self.frames} ({self.new_frames} new)",
+            f"  episodes {self.episodes} ({self.new_episodes} new), "
+            f"frames {self.frames} ({self.new_frames} new)",
             f"  size on disk {self.bytes_on_disk / 1e6:.2f} MB "
             f"({self.bytes_on_disk / max(self.frames, 1) / 1e3:.2f} KB/frame)",
-            f"  time {self.seconds:.1f} s ({self.frames_per_s:.0f} frames/s)",
+            f"  time {self.seconds:.1f} s ({self.frames_per_s:.0f} frames/s)"
+            + (
+                f", {self.replayed_episodes} episodes replayed from the journal"
+                if self.replayed_episodes
+                else ""
+            ),
             "  episodes per expert and map:",
         ]
         lines += [f"    {e:<12} {m}: {n}" for (e, m), n in sorted(self.per_expert_and_map.items())]
@@ -97,7 +105,20 @@ def _generate(spec: EpisodeSpec) -> EpisodeRecord:
         record = synthetic_episode(spec, n_slots(config))
     else:
         record = _WORKER["source"].generate(spec)
-    return with_stats(record, _WORKER["features"])
+    record = with_stats(record, _WORKER["features"])
+    write_journal(journal_dir(config.root), record)
+    return record
+
+
+class _FromJournal:
+    """A pending result that is already on disk (replayed after an interruption)."""
+
+    def __init__(self, path: Path, features: dict[str, Any]) -> None:
+        self._path = path
+        self._features = features
+
+    def get(self) -> EpisodeRecord:
+        return with_stats(read_journal(self._path), self._features)
 
 
 def _context() -> Any:
@@ -160,23 +181,32 @@ def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
     start = store.n_episodes
     todo = plan[start:]
     new_frames = 0
+    journaled = {i for i in journaled_indices(store.journal_dir) if i >= start}
     bar = tqdm(total=len(plan), initial=start, unit="ep", desc="build-dataset", disable=not progress)
     pool: Pool | None = None
     try:
         if todo:
             pool = _context().Pool(config.workers, initializer=_init_worker, initargs=(config,))
-            pending: collections.deque[AsyncResult] = collections.deque()
+            features = dataset_features(n_slots(config))
+            active: Pool = pool
+
+            def submit(spec: EpisodeSpec) -> AsyncResult | _FromJournal:
+                if spec.index in journaled:
+                    return _FromJournal(journal_path(store.journal_dir, spec.index), features)
+                return active.apply_async(_generate, (spec,))
+
+            pending: collections.deque[AsyncResult | _FromJournal] = collections.deque()
             queue = iter(todo)
             window = 2 * config.workers
             for spec in queue:
-                pending.append(pool.apply_async(_generate, (spec,)))
+                pending.append(submit(spec))
                 if len(pending) >= window:
                     break
             while pending:
                 record: EpisodeRecord = pending.popleft().get()
                 next_spec = next(queue, None)
                 if next_spec is not None:
-                    pending.append(pool.apply_async(_generate, (next_spec,)))
+                    pending.append(submit(next_spec))
                 store.write(record)
                 new_frames += record.length
                 bar.update(1)
@@ -196,6 +226,13 @@ def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
             f"interrupted: {store.n_episodes} of {len(plan)} episodes are saved in {config.root}; "
             "run the same command with --resume to continue"
         ) from exc
+    except BaseException:
+        # A failing worker or writer: keep what was written, so --resume can continue after the fix.
+        if pool is not None:
+            pool.terminate()
+            pool = None
+        store.close_on_interrupt()
+        raise
     finally:
         if pool is not None:
             pool.terminate()
@@ -211,6 +248,7 @@ def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
         seconds=time.perf_counter() - t0,
         bytes_on_disk=dir_size(config.root),
         per_expert_and_map=dict(counts),
+        replayed_episodes=len(journaled),
     )
 
 

@@ -28,9 +28,11 @@ from typing import Any
 
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from lerobot_matt.dataset_builders.card import write_card
 from lerobot_matt.dataset_builders.episode import EpisodeRecord
 from lerobot_matt.dataset_builders.fast_write import fast_save_episode
 from lerobot_matt.dataset_builders.features import FPS
+from lerobot_matt.dataset_builders.journal import prune_journal
 from lerobot_matt.dataset_builders.norm_stats import fix_stats
 from lerobot_matt.dataset_builders.provenance import (
     BUILD_META,
@@ -43,6 +45,7 @@ from lerobot_matt.dataset_builders.provenance import (
 logger = logging.getLogger(__name__)
 
 STATE_DIR = ".matt_build"
+JOURNAL = "journal"
 _CHECKPOINT = "checkpoint"
 _STATE = "state.json"
 # Files LeRobot rewrites in place; everything else it writes is a new parquet file.
@@ -57,6 +60,10 @@ _APPEND_ONLY = ("data", "meta/episodes")
 ROBOT_TYPE = "matt_tracking_agent"
 # No video features: naming the backend skips LeRobot's torchcodec probe (a long traceback on this box).
 VIDEO_BACKEND = "pyav"
+
+
+def journal_dir(root: Path) -> Path:
+    return root / STATE_DIR / JOURNAL
 
 
 class BuildStateError(RuntimeError):
@@ -169,6 +176,7 @@ class DatasetStore:
             raise BuildStateError(f"--resume: {root} holds {state['repo_id']!r}, not --repo-id {repo_id!r}")
         checkpoint = root / STATE_DIR / _CHECKPOINT
         cls._rollback(root, state, checkpoint)
+        prune_journal(journal_dir(root), below=state["committed_episodes"], temporaries=True)
         episodes = read_jsonl(root / EPISODES_META)[: state["committed_episodes"]]
         if state["committed_episodes"] == 0:
             for sub in ("data", "meta", "images"):
@@ -232,6 +240,10 @@ class DatasetStore:
             if leftover.is_dir():
                 shutil.rmtree(leftover, ignore_errors=True)
 
+    @property
+    def journal_dir(self) -> Path:
+        return journal_dir(self.root)
+
     # ── writing ────────────────────────────────────────────────────────────────────────────────
     @property
     def n_episodes(self) -> int:
@@ -275,10 +287,11 @@ class DatasetStore:
         """Commit, fix the normalisation statistics, write the card and drop the build state."""
         self.commit()
         fix_stats(self.root)
-        self._write_meta(complete=True)
+        meta = self._write_meta(complete=True)
+        write_card(self.root, self.repo_id, meta)
         shutil.rmtree(self.root / STATE_DIR, ignore_errors=True)
 
-    def _write_meta(self, complete: bool) -> None:
+    def _write_meta(self, complete: bool) -> dict[str, Any]:
         counts = Counter((row["expert"], row["map_spec"]) for row in self.episodes)
         meta = {
             **self.build_meta,
@@ -292,6 +305,7 @@ class DatasetStore:
         (self.root / BUILD_META).parent.mkdir(parents=True, exist_ok=True)
         write_jsonl_atomic(self.root / EPISODES_META, self.episodes)
         write_json_atomic(self.root / BUILD_META, meta)
+        return meta
 
     def _commit(self, dataset_finalized: bool) -> None:
         self._write_meta(complete=False)
@@ -320,6 +334,7 @@ class DatasetStore:
         os.replace(new, old)
         _fsync_dir(base)
         self._uncommitted = 0
+        prune_journal(self.journal_dir, below=self.n_episodes)
 
     def close_on_interrupt(self) -> None:
         """Ctrl-C: keep every episode whose ``save_episode`` returned."""

@@ -12,13 +12,54 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
+from lerobot.envs.utils import NEW_ROLLOUT_OPTION, FreezeAfterEpisodeEnd
 from lerobot.utils.constants import ACTION, OBS_PREFIX, OBS_STATE
 
 from lerobot_matt._registration import GYM_ID
 
 _PACKAGE, _TASK = GYM_ID.split("/")
+
+
+class _ConsumeRolloutOption(gym.Wrapper):
+    """Drops LeRobot's ``NEW_ROLLOUT_OPTION`` (read by FreezeAfterEpisodeEnd above this wrapper) before it
+    reaches TrackingEnv.reset, which rejects options it does not know."""
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        if options:
+            options = {k: v for k, v in options.items() if k != NEW_ROLLOUT_OPTION} or None
+        return self.env.reset(seed=seed, options=options)
+
+
+class _FixedSizeRender(gym.Wrapper):
+    """Letterboxes ``render()`` into a (size, size, 3) uint8 canvas (nearest-neighbour downscale).
+
+    LeRobot stacks the frames of all sub-envs and of a whole episode into one array, so every frame must
+    have one shape whatever the map size (procedural maps differ per episode), and keeps them in RAM
+    (1000 frames of a 1285 x 686 map would be 2.6 GB per env).
+    """
+
+    def __init__(self, env: gym.Env, size: int) -> None:
+        super().__init__(env)
+        self.size = size
+
+    def render(self) -> Any:
+        rendered = self.env.render()
+        if rendered is None:
+            return None
+        frame = np.asarray(rendered)
+        h, w = frame.shape[:2]
+        scale = min(self.size / h, self.size / w, 1.0)
+        nh, nw = max(1, round(h * scale)), max(1, round(w * scale))
+        rows = np.minimum((np.arange(nh) / scale).astype(np.int64), h - 1)
+        cols = np.minimum((np.arange(nw) / scale).astype(np.int64), w - 1)
+        canvas = np.zeros((self.size, self.size, 3), dtype=np.uint8)
+        top, left = (self.size - nh) // 2, (self.size - nw) // 2
+        canvas[top : top + nh, left : left + nw] = frame[rows][:, cols]
+        return canvas
 
 
 def _features(n_slots: int, ego_map_size: int) -> dict[str, PolicyFeature]:
@@ -49,7 +90,8 @@ class MattTrackingEnvConfig(EnvConfig):
     task: gym id suffix (``lerobot_matt/<task>``). fps: playback rate of the videos (dataset fps 10).
     episode_length: ``max_episode_steps`` (TimeLimit; LeRobot's rollout reads it). n_slots /
     ego_map_size: the observation shapes declared to LeRobot (must match the env).
-    render_mode: ``rgb_array`` so lerobot-eval writes videos. env_kwargs: passed to the env constructor
+    render_mode: ``rgb_array`` so lerobot-eval writes videos. video_size: side of the square video
+    frames. env_kwargs: passed to the env constructor
     (e.g. the map or the parameter preset; see envs/tracking_env.py).
     """
 
@@ -59,6 +101,7 @@ class MattTrackingEnvConfig(EnvConfig):
     n_slots: int = 6
     ego_map_size: int = 128
     render_mode: str = "rgb_array"
+    video_size: int = 384
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=_features_map)
@@ -72,6 +115,8 @@ class MattTrackingEnvConfig(EnvConfig):
             raise ValueError(f"MattTrackingEnvConfig.n_slots must be > 0, got {self.n_slots}")
         if self.ego_map_size <= 0:
             raise ValueError(f"MattTrackingEnvConfig.ego_map_size must be > 0, got {self.ego_map_size}")
+        if self.video_size < 16:
+            raise ValueError(f"MattTrackingEnvConfig.video_size must be >= 16, got {self.video_size}")
         if self.render_mode not in ("rgb_array", "none"):
             raise ValueError(
                 f"MattTrackingEnvConfig.render_mode must be 'rgb_array' or 'none', got {self.render_mode!r}"
@@ -92,6 +137,36 @@ class MattTrackingEnvConfig(EnvConfig):
     @property
     def package_name(self) -> str:
         return _PACKAGE
+
+    def create_envs(
+        self, n_envs: int, use_async_envs: bool = False
+    ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
+        """Like EnvConfig.create_envs, plus LeRobot's FreezeAfterEpisodeEnd on every sub-env.
+
+        Without the freeze, SAME_STEP autoreset starts a new episode (a new procedural map of another size)
+        on the last step, so the rendered frames of one episode differ in shape and the video fails.
+        """
+        gym_id, kwargs, checker, size = (
+            self.gym_id,
+            self.gym_kwargs,
+            self.disable_env_checker,
+            self.video_size,
+        )
+        if gym_id not in gym.registry:
+            raise gym.error.NameNotFound(f"gym id {gym_id!r} is not registered; import lerobot_matt first")
+
+        def make_one() -> gym.Env:
+            env = gym.make(gym_id, disable_env_checker=checker, **kwargs)
+            return FreezeAfterEpisodeEnd(_FixedSizeRender(_ConsumeRolloutOption(env), size))
+
+        fns = [make_one for _ in range(n_envs)]
+        autoreset = gym.vector.AutoresetMode.SAME_STEP
+        vec: gym.vector.VectorEnv
+        if use_async_envs and n_envs > 1:
+            vec = gym.vector.AsyncVectorEnv(fns, autoreset_mode=autoreset, context="forkserver")
+        else:
+            vec = gym.vector.SyncVectorEnv(fns, autoreset_mode=autoreset)
+        return {self.type: {0: vec}}
 
     @property
     def gym_kwargs(self) -> dict[str, Any]:

@@ -27,7 +27,9 @@ def make_params(preset: str = "paper") -> WorldParams:
         )
     if preset == "reference":
         return WorldParams(
-            agent=AgentParams(momentum=0.5, heading_smoothing=0.3, collision_mode="freeze", swept_collision=False),
+            agent=AgentParams(
+                momentum=0.5, heading_smoothing=0.3, collision_mode="freeze", swept_collision=False
+            ),
             targets=TargetParams(random_sigma=False, fixed_sigma=(0.8, 1.2), measurement_noise_std=0.0),
         )
     raise ValueError(f"preset must be one of {PRESETS}, got {preset!r}")

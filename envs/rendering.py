@@ -40,7 +40,9 @@ def _segment(img: np.ndarray, p0: tuple[float, float], p1: tuple[float, float], 
     _plot(img, p0[0] + t * (p1[0] - p0[0]), p0[1] + t * (p1[1] - p0[1]), color)
 
 
-def _ellipse(img: np.ndarray, mu: np.ndarray, cov: np.ndarray, color: np.ndarray, n_sigma: float = 2.0) -> None:
+def _ellipse(
+    img: np.ndarray, mu: np.ndarray, cov: np.ndarray, color: np.ndarray, n_sigma: float = 2.0
+) -> None:
     vals, vecs = np.linalg.eigh(cov)
     radii = n_sigma * np.sqrt(np.maximum(vals, 0.0))
     n = max(32, math.ceil(2 * math.pi * float(radii.max())))

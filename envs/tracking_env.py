@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -31,7 +31,9 @@ _SEED_HIGH = 2**63 - 1
 def _obs_space(n_slots: int, ego_size: int) -> spaces.Dict:
     f32 = np.float32
     t_low = np.tile(np.array([-_COORD_BOUND, -_COORD_BOUND, 0.0, -_COV_BOUND, 0.0], dtype=f32), (n_slots, 1))
-    t_high = np.tile(np.array([_COORD_BOUND, _COORD_BOUND, _COV_BOUND, _COV_BOUND, _COV_BOUND], dtype=f32), (n_slots, 1))
+    t_high = np.tile(
+        np.array([_COORD_BOUND, _COORD_BOUND, _COV_BOUND, _COV_BOUND, _COV_BOUND], dtype=f32), (n_slots, 1)
+    )
     return spaces.Dict(
         {
             "agent_pos": spaces.Box(
@@ -64,10 +66,14 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     | key | shape | dtype | meaning |
     |---|---|---|---|
-    | `agent_pos` | (3,) | float32 | x, y [px], theta [rad, wrapped to [-pi, pi)] (world frame) |
-    | `targets` | (K, 5) | float32 | per slot mu_x, mu_y, Sigma_xx, Sigma_xy, Sigma_yy [px, px^2]; slots outside I^(D) hold mu = (0, 0), Sigma = Sigma_bar = 250^2 I |
+    | `agent_pos` | (3,) | float32 | x, y [px], theta [rad, in [-pi, pi)], world frame |
+    | `targets` | (K, 5) | float32 | per slot mu_x, mu_y, Sigma_xx, Sigma_xy, Sigma_yy [px, px^2] (1) |
     | `target_mask` | (K,) | float32 | 1 for slots in the detected set I^(D), else 0 |
-    | `ego_map` | (4, 128, 128) | float32 in [0, 1] | known-free, unknown-free, visit frequency (multiples of 1/255), current FoV; 2 px per cell, centred on the agent, heading along +column |
+    | `ego_map` | (4, 128, 128) | float32 in [0, 1] | known-free, unknown-free, visits, FoV (2) |
+
+    (1) world frame; slots outside I^(D) hold mu = (0, 0), Sigma = Sigma_bar = 250^2 I.
+    (2) 2 px per cell, centred on the agent, its heading along +column; the visit channel is
+    visits / p99(visits > 0) clipped to 1, a multiple of 1/255.
 
     The agent cannot tell a slot without a target from an undetected one.
 
@@ -85,11 +91,13 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ## Episode End
     Terminated on a collision when ``collision_mode == "terminate"`` (the ``paper`` preset); ``block``
     rejects the move and ``freeze`` (the ``reference`` preset) stops the agent for the rest of the
-    episode. Truncated after ``max_episode_steps`` steps (default 1000).
+    episode. Truncation is left to gymnasium's ``TimeLimit`` (``gymnasium.make(..., max_episode_steps=N)``;
+    the reference evaluation uses 1000); ``TrackingEnv(max_episode_steps=N)`` constructed directly
+    truncates by itself.
 
     ## Arguments
     ``gymnasium.make("lerobot_matt/Tracking-v0", map="procedural", preset="paper", params=None,
-    num_targets=None, n_slots=None, collision_mode=None, max_episode_steps=1000, render_mode=None,
+    num_targets=None, n_slots=None, collision_mode=None, render_mode=None,
     floor_plan=None, map_threshold=127, pixels_per_meter=20.0)``
 
     * ``map``: ``"procedural"`` (a new seeded floor plan every episode), ``"procedural:SEED"`` (one fixed
@@ -106,7 +114,7 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     * v0: initial version.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012  (gymnasium's attribute)
     task = "active multi-target tracking"
     task_description = (
         "Explore the floor plan to find an unknown number of moving targets and keep their position "
@@ -121,16 +129,22 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         num_targets: int | tuple[int, int] | None = None,
         n_slots: int | None = None,
         collision_mode: str | None = None,
-        max_episode_steps: int = 1000,
+        max_episode_steps: int | None = None,
         render_mode: str | None = None,
         floor_plan: FloorPlanParams | None = None,
         map_threshold: int = 127,
         pixels_per_meter: float = 20.0,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int) or max_episode_steps <= 0:
-            raise ValueError(f"max_episode_steps must be a positive int, got {max_episode_steps!r}")
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, int)
+            or max_episode_steps <= 0
+        ):
+            raise ValueError(f"max_episode_steps must be None or a positive int, got {max_episode_steps!r}")
         if params is None:
             params = make_params(preset)
         elif not isinstance(params, WorldParams):
@@ -146,8 +160,10 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.render_mode = render_mode
         self.max_episode_steps = max_episode_steps
         k = params.n_slots
-        self.observation_space = _obs_space(k, params.ego.size)
-        self.action_space = spaces.Box(-params.agent.max_step, params.agent.max_step, shape=(2,), dtype=np.float32)
+        self.observation_space = _obs_space(k, params.ego.size)  # type: ignore[assignment]
+        self.action_space = spaces.Box(
+            -params.agent.max_step, params.agent.max_step, shape=(2,), dtype=np.float32
+        )
         sb2 = params.kalman.sigma_bar_px**2
         self._undetected = np.array([0.0, 0.0, sb2, 0.0, sb2], dtype=np.float32)
         self._state: WorldState | None = None
@@ -175,7 +191,9 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         options = dict(options or {})
         unknown = set(options) - _RESET_OPTIONS
         if unknown:
-            raise ValueError(f"reset options {sorted(unknown)} are not supported (allowed: {sorted(_RESET_OPTIONS)})")
+            raise ValueError(
+                f"reset options {sorted(unknown)} are not supported (allowed: {sorted(_RESET_OPTIONS)})"
+            )
         episode_seed = int(seed) if seed is not None else int(self.np_random.integers(0, _SEED_HIGH))
         if "map" in options:
             occ = self._resolve_map(options["map"], rng=self._map_rng(episode_seed))
@@ -183,6 +201,7 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             occ = self._resolve_map(PROCEDURAL, rng=self._map_rng(episode_seed))
         else:
             occ = self._base_map
+        assert occ is not None  # only a bare 'procedural' spec resolves to None, handled above
         num = options.get("num_targets")
         if num is not None and (isinstance(num, bool) or not isinstance(num, int | np.integer)):
             raise ValueError(f"num_targets must be an int, got {num!r}")
@@ -209,7 +228,8 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise ValueError(f"action must be finite, got {a.tolist()!r}")
         result = step_world(self._state, a, self.occupancy, self.params)
         self._terminated = result.terminated
-        truncated = not result.terminated and self._state.step >= self.max_episode_steps
+        limit = self.max_episode_steps
+        truncated = limit is not None and not result.terminated and self._state.step >= limit
         return self._observation(), self._reward(), result.terminated, truncated, self._info()
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
@@ -226,11 +246,16 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if isinstance(spec, OccupancyMap):
             return spec
         if not isinstance(spec, str):
-            raise ValueError(f"map must be a path / 'procedural[:SEED]' string or an OccupancyMap, got {spec!r}")
+            raise ValueError(
+                f"map must be a path / 'procedural[:SEED]' string or an OccupancyMap, got {spec!r}"
+            )
         if spec == PROCEDURAL and rng is None:
             return None
         return load_map(
-            spec, rng=rng, floor_plan=self._floor_plan, threshold=self._map_threshold,
+            spec,
+            rng=rng,
+            floor_plan=self._floor_plan,
+            threshold=self._map_threshold,
             pixels_per_meter=self._pixels_per_meter,
         )
 
@@ -247,7 +272,7 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "agent_pos": s.pose.astype(np.float32),
             "targets": targets,
             "target_mask": d.astype(np.float32),
-            "ego_map": build_ego_map(s, self.params.ego),
+            "ego_map": build_ego_map(s, self.occupancy, self.params.ego),
         }
 
     def _reward(self) -> float:
@@ -283,7 +308,10 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
 
 def _override(
-    params: WorldParams, num_targets: int | tuple[int, int] | None, n_slots: int | None, collision_mode: str | None
+    params: WorldParams,
+    num_targets: int | tuple[int, int] | None,
+    n_slots: int | None,
+    collision_mode: str | None,
 ) -> WorldParams:
     """Apply the env's convenience keyword overrides (validated by the parameter dataclasses)."""
     targets, agent = params.targets, params.agent

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -72,16 +73,16 @@ class EpisodeRecorder:
     def coverage(self, known: np.ndarray) -> float:
         return float((np.asarray(known, dtype=bool) & self.reachable).sum()) / self.n_reachable
 
-    def record(self, ws: object, mode: str, collided: bool) -> None:
-        det_now = np.asarray(ws.detected_now, dtype=bool)  # type: ignore[attr-defined]
-        detected = np.asarray(ws.detected, dtype=bool)  # type: ignore[attr-defined]
+    def record(self, ws: Any, mode: str, collided: bool) -> None:
+        det_now = np.asarray(ws.detected_now, dtype=bool)
+        detected = np.asarray(ws.detected, dtype=bool)
         self.detected_now.append(det_now.copy())
         if detected.any():
-            _, ld = np.linalg.slogdet(np.asarray(ws.cov)[detected])  # type: ignore[attr-defined]
+            _, ld = np.linalg.slogdet(np.asarray(ws.cov)[detected])
             self.sum_logdet.append(float(ld.sum()))
         else:
             self.sum_logdet.append(0.0)
         self.modes.append(mode)
         self.collisions += int(bool(collided))
         if len(self.modes) % CURVE_EVERY == 0:
-            self.curve.append(self.coverage(ws.known))  # type: ignore[attr-defined]
+            self.curve.append(self.coverage(ws.known))

@@ -41,7 +41,8 @@ def _block_all(mask: np.ndarray, cell: int) -> np.ndarray:
     hc, wc = -(-h // cell), -(-w // cell)
     padded = np.zeros((hc * cell, wc * cell), dtype=bool)
     padded[:h, :w] = mask
-    return padded.reshape(hc, cell, wc, cell).all(axis=(1, 3))
+    out = np.asarray(padded.reshape(hc, cell, wc, cell).all(axis=(1, 3)), dtype=bool)
+    return out
 
 
 class PlanningGrid:

@@ -100,15 +100,14 @@ class Navigator:
         g = self.grid
         snap = g.params.snap_radius
         safe = self.params.follower.safe_clearance
+        here = g.clearance_at(pos)
+        if here <= 0.0:
+            return None  # inside an obstacle: no plan can start here
         for level in range(len(g.levels)):
             if g.is_valid(level, pos):
                 return level, pos
             near = g.nearest_valid(level, pos)
-            if (
-                near is not None
-                and near[1] <= snap
-                and g.segment_clear(pos, near[0], min(safe, g.clearance_at(pos)))
-            ):
+            if near is not None and near[1] <= snap and g.segment_clear(pos, near[0], min(safe, here)):
                 return level, near[0]
         return None
 
@@ -187,7 +186,10 @@ class Navigator:
         start_info = self._start(pos)
         if start_info is None:
             self.warn(
-                "start-invalid", "no planning cell near the agent at (%.0f, %.0f); escaping", pos[0], pos[1]
+                "start-invalid",
+                "agent at (%.0f, %.0f) in an obstacle or far from any planning cell; escaping",
+                pos[0],
+                pos[1],
             )
             self.follower.path = None
             return False

@@ -63,14 +63,16 @@ class RrtParams:
         goal_tolerance_px: radius [px] of the goal region.
         cost_ratio: stop as soon as a path no longer than ``cost_ratio`` x the straight-line distance is
             found (``inf`` = stop at the first solution).
+        check_resolution_cells: motion checking step in planning cells (<= 1: no invalid cell skipped).
     """
 
     max_iterations: int = 1500
     retry_iterations: int = 4000
-    range_px: float = 80.0
-    goal_bias: float = 0.1
+    range_px: float = 160.0
+    goal_bias: float = 0.2
     goal_tolerance_px: float = 6.0
     cost_ratio: float = math.inf
+    check_resolution_cells: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("max_iterations", "retry_iterations"):
@@ -81,6 +83,10 @@ class RrtParams:
         if not (0.0 <= self.goal_bias <= 1.0):
             raise ValueError(f"RrtParams.goal_bias must be in [0, 1], got {self.goal_bias!r}")
         _positive("RrtParams", "goal_tolerance_px", self.goal_tolerance_px)
+        if not (0.0 < self.check_resolution_cells <= 1.0):
+            raise ValueError(
+                f"RrtParams.check_resolution_cells must be in (0, 1], got {self.check_resolution_cells!r}"
+            )
         if not (self.cost_ratio >= 1.0):
             raise ValueError(f"RrtParams.cost_ratio must be >= 1 (or inf), got {self.cost_ratio!r}")
 

@@ -107,8 +107,8 @@ class RrtStarPlanner:
         ou.RNG.setSeed(int(seed))
         si = ob.SpaceInformation(space)
         si.setStateValidityChecker(self._is_valid)
-        # Half a coarse cell: a motion cannot skip a whole invalid cell.
-        si.setStateValidityCheckingResolution(0.5 / space.getMaximumExtent())
+        # At most one coarse cell: a motion cannot skip a whole invalid cell.
+        si.setStateValidityCheckingResolution(self.params.check_resolution_cells / space.getMaximumExtent())
         ss = og.SimpleSetup(si)
         s = space.allocState()
         s[0], s[1] = float(start[0]), float(start[1])

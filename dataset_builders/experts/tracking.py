@@ -68,9 +68,10 @@ class Tracker:
         goal = mu
         if use_viewpoint:
             if self._vp is None or self._vp_mu is None or float(np.hypot(*(mu - self._vp_mu))) > 10.0:
-                comp = g.component(0, xy) or (
-                    g.component(0, g.nearest_valid(0, xy)[0]) if g.nearest_valid(0, xy) else 0
-                )
+                comp = g.component(0, xy)
+                if comp == 0:
+                    near = g.nearest_valid(0, xy)
+                    comp = g.component(0, near[0]) if near is not None else 0
                 self._vp = viewpoint(g, mu, xy, p, comp)
                 self._vp_mu = mu.copy()
             if self._vp is not None:

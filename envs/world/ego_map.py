@@ -12,8 +12,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from lerobot_matt.envs.world.occupancy import OccupancyMap
 from lerobot_matt.envs.world.params import EgoMapParams
-from lerobot_matt.envs.world.state import CODE_FOV, CODE_FREE, CODE_KNOWN, VISIT_SHIFT, WorldState
+from lerobot_matt.envs.world.state import WorldState
 
 N_CHANNELS = 4
 _QUANT = np.float32(255.0)
@@ -44,7 +45,9 @@ def visit_scale(visit_hist: np.ndarray, percentile: float) -> float:
     return max(1.0, float(v_lo) + (rank - lo) * float(v_hi - v_lo))
 
 
-def build_ego_map(state: WorldState, params: EgoMapParams, out: np.ndarray | None = None) -> np.ndarray:
+def build_ego_map(
+    state: WorldState, occ: OccupancyMap, params: EgoMapParams, out: np.ndarray | None = None
+) -> np.ndarray:
     """(4, size, size) float32 in [0, 1], centred on the agent and rotated so its heading points to +x
     (ego column index). Obstacles and off-map cells are 0 in every channel. The visit channel is
     ``visits / p99`` clipped to 1 and floored to a multiple of 1/255 (lossless as uint8)."""
@@ -52,10 +55,10 @@ def build_ego_map(state: WorldState, params: EgoMapParams, out: np.ndarray | Non
     if out is None:
         out = np.empty((N_CHANNELS, size, size), dtype=np.float32)
     du, dv = _offsets(size, params.px_per_cell)
-    p = state.ego_pad
+    p = state.pad
     x, y, th = float(state.pose[0]) + p, float(state.pose[1]) + p, float(state.pose[2])
     c, s = math.cos(th), math.sin(th)
-    wp = state.ego_src.shape[1]
+    wp = state.known_padded.shape[1]
     # float32 is exact here: padded indices stay far below 2**24.
     xs = du * c
     xs -= dv * s
@@ -67,16 +70,16 @@ def build_ego_map(state: WorldState, params: EgoMapParams, out: np.ndarray | Non
     np.rint(ys, out=ys)
     ys *= wp
     ys += xs
-    g = np.take(state.ego_src.reshape(-1), ys.astype(np.intp))
+    idx = ys.astype(np.intp)
+    free = np.take(occ.padded_free(p).reshape(-1), idx)
+    known = np.take(state.known_padded.reshape(-1), idx)
     planes = out.reshape(N_CHANNELS, -1)
-    kf = CODE_FREE | CODE_KNOWN
-    low = g & kf
-    np.equal(low, kf, out=planes[0], casting="unsafe")
-    np.equal(low, CODE_FREE, out=planes[1], casting="unsafe")
-    ff = CODE_FREE | CODE_FOV
-    np.equal(g & ff, ff, out=planes[3], casting="unsafe")
+    planes[0] = known  # known cells are always free
+    np.greater(free, known, out=planes[1], casting="unsafe")
+    np.logical_and(np.take(state.fov_padded.reshape(-1), idx), free, out=planes[3], casting="unsafe")
     scale = visit_scale(state.visit_hist, params.visit_percentile)
-    v = ((g >> VISIT_SHIFT) * (g & CODE_FREE)).astype(np.float32)
+    v = np.take(state.visits_padded.reshape(-1), idx).astype(np.float32)
+    v *= free
     v *= np.float32(255.0 / scale)
     np.minimum(v, _QUANT, out=v)
     np.floor(v, out=v)

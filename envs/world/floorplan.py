@@ -36,25 +36,41 @@ class FloorPlanParams:
     second_door_prob: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in ("min_side", "max_side", "outer_wall_px", "wall_px", "door_min_px", "door_max_px",
-                     "min_room_px", "max_room_px"):
+        for name in (
+            "min_side",
+            "max_side",
+            "outer_wall_px",
+            "wall_px",
+            "door_min_px",
+            "door_max_px",
+            "min_room_px",
+            "max_room_px",
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
                 raise ValueError(f"FloorPlanParams.{name} must be a positive int, got {v!r}")
         if self.max_side < self.min_side or self.max_side > MAX_MAP_SIDE_PX:
-            raise ValueError(f"FloorPlanParams.max_side must be in [min_side, {MAX_MAP_SIDE_PX}], got {self.max_side!r}")
+            raise ValueError(
+                f"FloorPlanParams.max_side must be in [min_side, {MAX_MAP_SIDE_PX}], got {self.max_side!r}"
+            )
         if self.min_side <= 2 * self.outer_wall_px + self.min_room_px:
-            raise ValueError(f"FloorPlanParams.min_side too small for the outer wall and a room, got {self.min_side!r}")
+            raise ValueError(
+                f"FloorPlanParams.min_side too small for the outer wall and a room, got {self.min_side!r}"
+            )
         if self.door_max_px < self.door_min_px:
             raise ValueError(f"FloorPlanParams.door_max_px must be >= door_min_px, got {self.door_max_px!r}")
         if self.min_room_px < self.door_min_px + 20:
-            raise ValueError(f"FloorPlanParams.min_room_px must be >= door_min_px + 20, got {self.min_room_px!r}")
+            raise ValueError(
+                f"FloorPlanParams.min_room_px must be >= door_min_px + 20, got {self.min_room_px!r}"
+            )
         if self.max_room_px < 2 * self.min_room_px + self.wall_px:
             raise ValueError(
                 f"FloorPlanParams.max_room_px must be >= 2 * min_room_px + wall_px, got {self.max_room_px!r}"
             )
         if not 0.0 <= self.second_door_prob <= 1.0:
-            raise ValueError(f"FloorPlanParams.second_door_prob must be in [0, 1], got {self.second_door_prob!r}")
+            raise ValueError(
+                f"FloorPlanParams.second_door_prob must be in [0, 1], got {self.second_door_prob!r}"
+            )
 
 
 # A doorway: (axis of the wall: 0 = vertical wall, 1 = horizontal; wall's fixed-coordinate range lo..hi;
@@ -75,7 +91,10 @@ def _blocks_door(axis: int, pos: int, thick: int, lo: int, hi: int, doors: list[
 
 
 def _split(
-    rng: np.random.Generator, free: np.ndarray, rect: tuple[int, int, int, int], p: FloorPlanParams,
+    rng: np.random.Generator,
+    free: np.ndarray,
+    rect: tuple[int, int, int, int],
+    p: FloorPlanParams,
     doors: list[_Door],
 ) -> None:
     x0, y0, x1, y1 = rect
@@ -118,12 +137,19 @@ def _split(
         _split(rng, free, (x0, pos + p.wall_px, x1, y1), p, doors)
 
 
-def generate_floor_plan(rng: np.random.Generator, params: FloorPlanParams) -> OccupancyMap:
-    """A random floor plan drawn from ``rng`` (same generator state -> same map)."""
+def floor_plan_layout(rng: np.random.Generator, params: FloorPlanParams) -> tuple[np.ndarray, list[_Door]]:
+    """The free grid and the doorways ``(axis, wall_lo, wall_hi, door_lo, door_hi)`` of a random plan."""
     w = int(rng.integers(params.min_side, params.max_side + 1))
     h = int(rng.integers(params.min_side, params.max_side + 1))
     free = np.zeros((h, w), dtype=bool)
     b = params.outer_wall_px
     free[b : h - b, b : w - b] = True
-    _split(rng, free, (b, b, w - b, h - b), params, [])
+    doors: list[_Door] = []
+    _split(rng, free, (b, b, w - b, h - b), params, doors)
+    return free, doors
+
+
+def generate_floor_plan(rng: np.random.Generator, params: FloorPlanParams) -> OccupancyMap:
+    """A random floor plan drawn from ``rng`` (same generator state -> same map)."""
+    free, _ = floor_plan_layout(rng, params)
     return OccupancyMap(free=free, name="procedural")

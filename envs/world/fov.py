@@ -32,9 +32,17 @@ class FovResult:
     mask: np.ndarray
 
 
-def cast_rays(pose: np.ndarray, free: np.ndarray, params: FovParams) -> np.ndarray:
-    """(R, 2) float64 end points of the FoV rays from ``pose`` = (x, y, theta) on the grid ``free``."""
-    h, w = free.shape
+def ray_padding(params: FovParams) -> int:
+    """Border that every ray sample of ``cast_rays`` stays inside (the chord is within ``range_px``)."""
+    return math.ceil(params.range_px) + 3
+
+
+def cast_rays(pose: np.ndarray, free_padded: np.ndarray, pad: int, params: FovParams) -> np.ndarray:
+    """(R, 2) float64 end points of the FoV rays from ``pose`` = (x, y, theta).
+
+    ``free_padded`` is the free grid with ``pad`` >= ``ray_padding(params)`` obstacle cells around it,
+    so an off-map cell reads as an obstacle.
+    """
     x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
     half = params.fov_rad / 2
     p1 = np.array([x + params.range_px * math.cos(th - half), y + params.range_px * math.sin(th - half)])
@@ -45,21 +53,24 @@ def cast_rays(pose: np.ndarray, free: np.ndarray, params: FovParams) -> np.ndarr
     np.trunc(aims, out=aims)
     x0, y0 = float(math.trunc(x)), float(math.trunc(y))
     dx, dy = aims[:, 0] - x0, aims[:, 1] - y0
-    steps = np.maximum(np.abs(dx), np.abs(dy)).astype(np.int64)
+    steps = np.maximum(np.abs(dx), np.abs(dy))
     n = int(steps.max())
     if n == 0:
         return aims
-    safe = np.maximum(steps, 1).astype(np.float64)
+    safe = np.maximum(steps, 1.0)
     inc = np.empty((2, params.n_rays, n))
     inc[0, :, 0], inc[1, :, 0] = x0, y0
     inc[0, :, 1:] = (dx / safe)[:, None]
     inc[1, :, 1:] = (dy / safe)[:, None]
-    # cumsum accumulates left to right, i.e. exactly like repeated `x += x_inc`.
-    cells = np.rint(np.cumsum(inc, axis=2)).astype(np.int64)
+    # cumsum accumulates left to right, i.e. exactly like the reference's repeated `x += x_inc`.
+    cells = np.cumsum(inc, axis=2)
+    np.rint(cells, out=cells)
     cx, cy = cells[0], cells[1]
-    inside = (cx >= 0) & (cx < w) & (cy >= 0) & (cy < h)
-    flat = np.where(inside, cy * w + cx, 0)
-    blocked = ~np.take(free.reshape(-1), flat) | ~inside
+    wp = free_padded.shape[1]
+    flat = cy * wp
+    flat += cx
+    flat += pad * wp + pad
+    blocked = ~np.take(free_padded.reshape(-1), flat.astype(np.intp))
     blocked &= np.arange(n)[None, :] < steps[:, None]
     first = blocked.argmax(axis=1)
     rows = np.arange(params.n_rays)
@@ -92,15 +103,16 @@ def fov_polygon(pose: np.ndarray, rays: np.ndarray, params: FovParams) -> np.nda
     return poly[:-1]
 
 
-def compute_fov(pose: np.ndarray, free: np.ndarray, params: FovParams) -> FovResult:
-    """Rays, polygon and the rasterised visible cells (only inside the polygon's bounding box)."""
-    h, w = free.shape
-    rays = cast_rays(pose, free, params)
+def compute_fov(pose: np.ndarray, free_padded: np.ndarray, pad: int, params: FovParams) -> FovResult:
+    """Rays, polygon and the rasterised visible cells (only inside the polygon's bounding box) on the
+    padded free grid (see ``cast_rays``)."""
+    h, w = free_padded.shape[0] - 2 * pad, free_padded.shape[1] - 2 * pad
+    rays = cast_rays(pose, free_padded, pad, params)
     poly = fov_polygon(pose, rays, params)
-    x_lo = max(int(math.floor(poly[:, 0].min())), 0)
-    y_lo = max(int(math.floor(poly[:, 1].min())), 0)
-    x_hi = min(int(math.ceil(poly[:, 0].max())) + 1, w)
-    y_hi = min(int(math.ceil(poly[:, 1].max())) + 1, h)
+    x_lo = max(math.floor(poly[:, 0].min()), 0)
+    y_lo = max(math.floor(poly[:, 1].min()), 0)
+    x_hi = min(math.ceil(poly[:, 0].max()) + 1, w)
+    y_hi = min(math.ceil(poly[:, 1].max()) + 1, h)
     x_hi, y_hi = max(x_hi, x_lo), max(y_hi, y_lo)
     mask = fill_polygon(poly, x_lo, y_lo, x_hi - x_lo, y_hi - y_lo)
     return FovResult(rays=rays, polygon=poly, bbox=(x_lo, y_lo, x_hi, y_hi), mask=mask)

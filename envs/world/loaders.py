@@ -40,7 +40,11 @@ def load_houseexpo_json(
     """HouseExpo JSON -> map: the ``verts`` outline [m] relative to ``bbox.min`` is filled as free space
     at ``pixels_per_meter``, surrounded by ``margin_px`` of obstacle, and its outline is thickened to
     ``wall_px`` so that rays and footprints cannot slip through a 1-px diagonal wall."""
-    if not isinstance(pixels_per_meter, int | float) or not math.isfinite(pixels_per_meter) or pixels_per_meter <= 0:
+    if (
+        not isinstance(pixels_per_meter, int | float)
+        or not math.isfinite(pixels_per_meter)
+        or pixels_per_meter <= 0
+    ):
         raise ValueError(f"pixels_per_meter must be a finite number > 0, got {pixels_per_meter!r}")
     if isinstance(margin_px, bool) or not isinstance(margin_px, int) or margin_px < 1:
         raise ValueError(f"margin_px must be an int >= 1, got {margin_px!r}")
@@ -55,14 +59,22 @@ def load_houseexpo_json(
         lo = np.asarray(data["bbox"]["min"], dtype=np.float64)
         hi = np.asarray(data["bbox"]["max"], dtype=np.float64)
     except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as e:
-        raise ValueError(f"map path {str(path)!r} is not a HouseExpo JSON (verts, bbox.min, bbox.max): {e}") from e
+        raise ValueError(
+            f"map path {str(path)!r} is not a HouseExpo JSON (verts, bbox.min, bbox.max): {e}"
+        ) from e
     if verts.ndim != 2 or verts.shape[0] < 3 or verts.shape[1] != 2 or lo.shape != (2,) or hi.shape != (2,):
         raise ValueError(f"map path {str(path)!r}: verts must be (V >= 3, 2) and bbox corners (2,)")
-    if not (np.all(np.isfinite(verts)) and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
-        raise ValueError(f"map path {str(path)!r}: non-finite coordinates or empty bbox {lo.tolist()}..{hi.tolist()}")
+    if not (
+        np.all(np.isfinite(verts)) and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)
+    ):
+        raise ValueError(
+            f"map path {str(path)!r}: non-finite coordinates or empty bbox {lo.tolist()}..{hi.tolist()}"
+        )
     size = np.ceil((hi - lo) * pixels_per_meter).astype(int) + 2 * margin_px + 1
     if size.max() > MAX_MAP_SIDE_PX:
-        raise ValueError(f"pixels_per_meter = {pixels_per_meter!r} gives a {size.tolist()} px map, over {MAX_MAP_SIDE_PX}")
+        raise ValueError(
+            f"pixels_per_meter = {pixels_per_meter!r} gives a {size.tolist()} px map, over {MAX_MAP_SIDE_PX}"
+        )
     px = (verts - lo) * pixels_per_meter + margin_px
     free = fill_polygon(px, 0, 0, int(size[0]), int(size[1]))
     if wall_px > 0:
@@ -98,7 +110,9 @@ def parse_procedural(spec: str) -> int | None:
     try:
         value = int(seed)
     except ValueError:
-        raise ValueError(f"map spec must be 'procedural' or 'procedural:SEED' (int >= 0), got {spec!r}") from None
+        raise ValueError(
+            f"map spec must be 'procedural' or 'procedural:SEED' (int >= 0), got {spec!r}"
+        ) from None
     if value < 0:
         raise ValueError(f"map spec must be 'procedural' or 'procedural:SEED' (int >= 0), got {spec!r}")
     return value

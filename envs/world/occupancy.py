@@ -118,7 +118,7 @@ class OccupancyMap:
 
     free: np.ndarray
     name: str = "map"
-    dist: np.ndarray = field(default=None)  # type: ignore[assignment]
+    dist: np.ndarray = field(default=None)  # type: ignore[arg-type]
 
     def __post_init__(self) -> None:
         free = np.asarray(self.free)
@@ -126,7 +126,9 @@ class OccupancyMap:
             raise ValueError(f"OccupancyMap.free must be 2-D, got shape {free.shape}")
         h, w = free.shape
         if min(h, w) < 8 or max(h, w) > MAX_MAP_SIDE_PX:
-            raise ValueError(f"OccupancyMap.free must have sides in [8, {MAX_MAP_SIDE_PX}] px, got {free.shape}")
+            raise ValueError(
+                f"OccupancyMap.free must have sides in [8, {MAX_MAP_SIDE_PX}] px, got {free.shape}"
+            )
         free = np.ascontiguousarray(free, dtype=bool)
         if not free.any():
             raise ValueError(f"OccupancyMap.free of map {self.name!r} has no free cell")
@@ -158,6 +160,16 @@ class OccupancyMap:
     @cached_property
     def n_free(self) -> int:
         return int(np.count_nonzero(self.free))
+
+    def padded_free(self, pad: int) -> np.ndarray:
+        """``free`` with a border of ``pad`` obstacle cells (cached per pad; read-only)."""
+        cache: dict[int, np.ndarray] = self.__dict__.setdefault("_padded", {})
+        if pad not in cache:
+            out = np.zeros((self.height + 2 * pad, self.width + 2 * pad), dtype=bool)
+            out[pad : pad + self.height, pad : pad + self.width] = self.free
+            out.setflags(write=False)
+            cache[pad] = out
+        return cache[pad]
 
     def spawn_mask(self, clearance: float) -> np.ndarray:
         """Cells with ``dist >= clearance`` inside the largest connected free region."""

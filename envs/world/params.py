@@ -147,7 +147,8 @@ class TargetParams:
         _positive_int("TargetParams.max_targets", self.max_targets)
         if self.max_targets < self.min_targets:
             raise ValueError(
-                f"TargetParams.max_targets must be >= min_targets ({self.min_targets}), got {self.max_targets!r}"
+                f"TargetParams.max_targets must be >= min_targets ({self.min_targets}), "
+                f"got {self.max_targets!r}"
             )
         _non_negative("TargetParams.sigma_low", self.sigma_low)
         _non_negative("TargetParams.sigma_high", self.sigma_high)
@@ -191,7 +192,9 @@ class KalmanParams:
             _non_negative("KalmanParams.process_noise", v)
         _positive("KalmanParams.measurement_noise", self.measurement_noise)
         if self.prior_mean not in _PRIOR_MEANS:
-            raise ValueError(f"KalmanParams.prior_mean must be one of {_PRIOR_MEANS}, got {self.prior_mean!r}")
+            raise ValueError(
+                f"KalmanParams.prior_mean must be one of {_PRIOR_MEANS}, got {self.prior_mean!r}"
+            )
         if len(self.prior_cov) != 2:
             raise ValueError(f"KalmanParams.prior_cov must have 2 entries, got {self.prior_cov!r}")
         for v in self.prior_cov:
@@ -218,7 +221,9 @@ class EgoMapParams:
         _positive_int("EgoMapParams.px_per_cell", self.px_per_cell)
         _finite("EgoMapParams.visit_percentile", self.visit_percentile)
         if not 0.0 < self.visit_percentile <= 100.0:
-            raise ValueError(f"EgoMapParams.visit_percentile must be in (0, 100], got {self.visit_percentile!r}")
+            raise ValueError(
+                f"EgoMapParams.visit_percentile must be in (0, 100], got {self.visit_percentile!r}"
+            )
 
 
 @dataclass(frozen=True)

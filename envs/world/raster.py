@@ -36,22 +36,26 @@ def points_in_polygon(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 def fill_polygon(vertices: np.ndarray, x_lo: int, y_lo: int, width: int, height: int) -> np.ndarray:
     """(height, width) bool: cells ``(x_lo + i, y_lo + j)`` whose centres lie inside the polygon.
 
-    Every (edge, row) crossing toggles the parity of all cells to its right; a cumulative sum of the
-    toggles along each row gives the inside mask without touching cells outside the window.
+    Every (edge, row) crossing toggles the inside state of the cells to its right. A closed polygon
+    crosses every row an even number of times, so in row-major order (rows padded by one cell) the
+    sorted toggle positions delimit alternating outside / inside runs, which ``np.repeat`` writes out
+    without a per-cell accumulate.
     """
-    out_shape = (height, width)
     if height <= 0 or width <= 0 or len(vertices) < 3:
         return np.zeros((max(height, 0), max(width, 0)), dtype=bool)
     x0, y0, x1, y1 = _edges(vertices)
     ys = np.arange(y_lo, y_lo + height, dtype=np.float64)[:, None]
     spans = (np.minimum(y0, y1) <= ys) & (ys < np.maximum(y0, y1))
     rows, edges = np.nonzero(spans)
+    stride = width + 1
     if rows.size == 0:
-        return np.zeros(out_shape, dtype=bool)
-    ey0, ey1, ex0, ex1 = y0[edges], y1[edges], x0[edges], x1[edges]
-    xc = ex0 + (ys[rows, 0] - ey0) * (ex1 - ex0) / (ey1 - ey0)
+        return np.zeros((height, width), dtype=bool)
+    ey0 = y0[edges]
+    xc = x0[edges] + (ys[rows, 0] - ey0) * (x1[edges] - x0[edges]) / (y1[edges] - ey0)
     # Cell x is right of the crossing iff x > xc, i.e. x >= floor(xc) + 1.
     col = np.clip(np.floor(xc).astype(np.int64) + 1 - x_lo, 0, width)
-    toggles = np.bincount(rows * (width + 1) + col, minlength=height * (width + 1))
-    parity = np.cumsum(toggles.reshape(height, width + 1)[:, :width], axis=1)
-    return (parity & 1).astype(bool)
+    pos = np.sort(rows * stride + col)
+    runs = np.diff(pos, prepend=0, append=height * stride)
+    inside = np.zeros(runs.size, dtype=bool)
+    inside[1::2] = True
+    return np.repeat(inside, runs).reshape(height, stride)[:, :width]

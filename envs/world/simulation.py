@@ -14,11 +14,11 @@ import numpy as np
 
 from lerobot_matt.envs.world import kalman
 from lerobot_matt.envs.world.agent import footprint_collides, step_agent
-from lerobot_matt.envs.world.fov import compute_fov
+from lerobot_matt.envs.world.fov import compute_fov, ray_padding
 from lerobot_matt.envs.world.occupancy import OccupancyMap
 from lerobot_matt.envs.world.params import WorldParams
 from lerobot_matt.envs.world.raster import points_in_polygon
-from lerobot_matt.envs.world.state import CODE_FOV, CODE_FREE, CODE_KNOWN, VISIT_SHIFT, WorldState
+from lerobot_matt.envs.world.state import WorldState
 from lerobot_matt.envs.world.targets import TargetNoise, draw_sigmas, sample_spawn, step_targets
 
 _HIST_MIN = 1024
@@ -45,7 +45,7 @@ def _as_xy(name: str, value: object, n: int | None = None) -> np.ndarray:
     except (TypeError, ValueError) as e:
         raise ValueError(f"{name} must be numeric, got {value!r}") from e
     shape = (2,) if n is None else (n, 2)
-    if n is None and arr.shape != shape or n is not None and (arr.ndim != 2 or arr.shape[1] != 2):
+    if (n is None and arr.shape != shape) or (n is not None and (arr.ndim != 2 or arr.shape[1] != 2)):
         raise ValueError(f"{name} must have shape {shape if n is None else '(N, 2)'}, got {arr.shape}")
     return arr
 
@@ -65,8 +65,9 @@ def reset_world(
     if robot_xy is not None:
         rxy = _as_xy("robot_xy", robot_xy)
         _check_xy("robot_xy", rxy, occ)
-        if footprint_collides(rxy[None], 0.0 if robot_th is None else float(robot_th), occ.free,
-                              params.agent.footprint_px):
+        if footprint_collides(
+            rxy[None], 0.0 if robot_th is None else float(robot_th), occ.free, params.agent.footprint_px
+        ):
             raise ValueError(f"robot_xy {rxy.tolist()!r}: the agent footprint hits an obstacle")
     if robot_th is not None and not math.isfinite(float(robot_th)):
         raise ValueError(f"robot_th must be finite, got {robot_th!r}")
@@ -80,16 +81,22 @@ def reset_world(
         if num_targets is not None and num_targets != txy.shape[0]:
             raise ValueError(f"num_targets = {num_targets!r} disagrees with len(targets_xy) = {txy.shape[0]}")
     if num_targets is not None and (
-        isinstance(num_targets, bool) or not isinstance(num_targets, int | np.integer) or not 0 <= num_targets <= k
+        isinstance(num_targets, bool)
+        or not isinstance(num_targets, int | np.integer)
+        or not 0 <= num_targets <= k
     ):
         raise ValueError(f"num_targets must be an int in [0, n_slots = {k}], got {num_targets!r}")
 
     ss_spawn, ss_obs, ss_motion = np.random.SeedSequence(seed).spawn(3)
     rng = np.random.default_rng(ss_spawn)
     spawn = sample_spawn(
-        rng, occ, params.agent, params.targets,
+        rng,
+        occ,
+        params.agent,
+        params.targets,
         num_targets=None if num_targets is None else int(num_targets),
-        robot_xy=rxy, robot_th=None if robot_th is None else float(robot_th),
+        robot_xy=rxy,
+        robot_th=None if robot_th is None else float(robot_th),
     )
     target_pos = spawn.targets if txy is None else txy.copy()
     n = target_pos.shape[0]
@@ -98,17 +105,19 @@ def reset_world(
     sigma = draw_sigmas(rng, n, params.targets)
     mu, cov = kalman.prior(params.kalman, k, occ.width, occ.height)
     h, w = occ.height, occ.width
-    pad = ego_padding(params)
+    pad = world_padding(params)
+    hp, wp = h + 2 * pad, w + 2 * pad
     state = WorldState(
         step=0,
         pose=spawn.robot.astype(np.float64),
         velocity=np.zeros(2),
         frozen=False,
         collided=False,
-        known=np.zeros((h, w), dtype=bool),
-        visits=np.zeros((h, w), dtype=np.int32),
+        pad=pad,
+        known_padded=np.zeros((hp, wp), dtype=bool),
+        visits_padded=np.zeros((hp, wp), dtype=np.int32),
+        fov_padded=np.zeros((hp, wp), dtype=bool),
         fov_rays=np.zeros((params.fov.n_rays, 2)),
-        fov_mask=np.zeros((h, w), dtype=bool),
         n_targets=n,
         target_pos=target_pos,
         target_sigma=sigma,
@@ -121,8 +130,6 @@ def reset_world(
         last_detection_step=np.full(k, -1, dtype=np.int64),
         fov_polygon=np.zeros((0, 2)),
         fov_bbox=(0, 0, 0, 0),
-        ego_src=_ego_source(occ, pad),
-        ego_pad=pad,
         visit_hist=np.zeros(_HIST_MIN, dtype=np.int64),
         known_count=0,
         target_noise=TargetNoise.create([np.random.default_rng(c) for c in ss_motion.spawn(n)], sigma),
@@ -132,25 +139,19 @@ def reset_world(
     return state
 
 
-def ego_padding(params: WorldParams) -> int:
-    """Zero border of ``ego_src``: covers the ego map's half-diagonal around any on-map agent."""
+def world_padding(params: WorldParams) -> int:
+    """Zero border of the padded grids: covers every ray sample and the ego map's half-diagonal
+    around any on-map agent."""
     half = params.ego.size * params.ego.px_per_cell / 2
-    return math.ceil(half * math.sqrt(2)) + 2
-
-
-def _ego_source(occ: OccupancyMap, pad: int) -> np.ndarray:
-    src = np.zeros((occ.height + 2 * pad, occ.width + 2 * pad), dtype=np.int32)
-    src[pad:-pad, pad:-pad] = occ.free.view(np.uint8) * CODE_FREE
-    return src
+    return max(ray_padding(params.fov), math.ceil(half * math.sqrt(2)) + 2)
 
 
 def update_fov(state: WorldState, occ: OccupancyMap, params: WorldParams) -> None:
     """Recompute the FoV at the current pose and fold it into fov_mask / known / visits (bbox only)."""
-    fov = compute_fov(state.pose, occ.free, params.fov)
+    p = state.pad
+    fov = compute_fov(state.pose, occ.padded_free(p), p, params.fov)
     ox0, oy0, ox1, oy1 = state.fov_bbox
-    p = state.ego_pad
-    state.fov_mask[oy0:oy1, ox0:ox1] = False
-    state.ego_src[oy0 + p : oy1 + p, ox0 + p : ox1 + p] &= ~CODE_FOV
+    state.fov_padded[oy0 + p : oy1 + p, ox0 + p : ox1 + p] = False
     x0, y0, x1, y1 = fov.bbox
     m = fov.mask
     state.fov_rays = fov.rays
@@ -158,27 +159,24 @@ def update_fov(state: WorldState, occ: OccupancyMap, params: WorldParams) -> Non
     state.fov_bbox = fov.bbox
     if m.size == 0:
         return
-    state.fov_mask[y0:y1, x0:x1] = m
-    known = state.known[y0:y1, x0:x1]
+    win = (slice(y0 + p, y1 + p), slice(x0 + p, x1 + p))
+    state.fov_padded[win] = m
+    known = state.known_padded[win]
     new_known = m & occ.free[y0:y1, x0:x1] & ~known
     known |= new_known
     state.known_count += int(np.count_nonzero(new_known))
-    vbox = state.visits[y0:y1, x0:x1]
+    vbox = state.visits_padded[win]
     old = vbox[m]
     if old.size:
-        # Visit counts grow by at most 1 per step, so the histogram never needs more than step + 2 bins.
-        if state.visit_hist.size < state.step + 2:
-            grown = np.zeros(2 * state.visit_hist.size, dtype=np.int64)
+        top = int(old.max()) + 2
+        if state.visit_hist.size < top:
+            grown = np.zeros(max(top, 2 * state.visit_hist.size), dtype=np.int64)
             grown[: state.visit_hist.size] = state.visit_hist
             state.visit_hist = grown
         moved = np.bincount(old, minlength=state.visit_hist.size)
         state.visit_hist -= moved
         state.visit_hist[1:] += moved[:-1]
         vbox += m
-    m8 = m.view(np.uint8)
-    sbox = state.ego_src[y0 + p : y1 + p, x0 + p : x1 + p]
-    sbox += m8 << VISIT_SHIFT
-    sbox |= m8 * CODE_FOV | new_known.view(np.uint8) * CODE_KNOWN
 
 
 def step_world(state: WorldState, action: np.ndarray, occ: OccupancyMap, params: WorldParams) -> StepResult:

@@ -8,13 +8,6 @@ import numpy as np
 
 from lerobot_matt.envs.world.targets import TargetNoise
 
-# ``WorldState.ego_src`` packs per cell: bit 0 free, bit 1 known, bit 2 in the FoV, visits << VISIT_SHIFT,
-# and is padded by ``ego_pad`` cells of zeros, so one gather without bounds checks gives all 4 channels.
-CODE_FREE = 1
-CODE_KNOWN = 2
-CODE_FOV = 4
-VISIT_SHIFT = 3
-
 
 @dataclass
 class WorldState:
@@ -25,11 +18,14 @@ class WorldState:
     last_detection_step``. Experts and the dataset builder must never read ``target_pos`` or
     ``target_sigma`` (ground truth).
 
+    ``known``, ``visits`` and ``fov_mask`` are (H, W) views of the padded arrays ``known_padded``,
+    ``visits_padded``, ``fov_padded`` (``pad`` extra cells of zeros on each side), so rays and the ego map
+    index them without bounds checks.
+
     Internal bookkeeping that makes a step cheap: ``fov_polygon`` (the visible polygon), ``fov_bbox``
-    (the window of ``fov_mask`` that may be set), ``ego_src`` / ``ego_pad`` (the packed, padded source of
-    the ego map), ``visit_hist`` (number of cells per visit count, for the percentile), ``known_count``,
-    and the randomness: ``target_noise`` (per-target generators and pre-drawn steps) and ``noise_rng``
-    (measurement noise).
+    (the window of ``fov_mask`` that may be set), ``visit_hist`` (number of cells per visit count, for
+    the percentile), ``known_count``, and the randomness: ``target_noise`` (per-target generators and
+    pre-drawn steps) and ``noise_rng`` (measurement noise).
     """
 
     step: int
@@ -37,10 +33,11 @@ class WorldState:
     velocity: np.ndarray
     frozen: bool
     collided: bool
-    known: np.ndarray
-    visits: np.ndarray
+    pad: int
+    known_padded: np.ndarray
+    visits_padded: np.ndarray
+    fov_padded: np.ndarray
     fov_rays: np.ndarray
-    fov_mask: np.ndarray
     n_targets: int
     target_pos: np.ndarray
     target_sigma: np.ndarray
@@ -53,12 +50,28 @@ class WorldState:
     last_detection_step: np.ndarray
     fov_polygon: np.ndarray
     fov_bbox: tuple[int, int, int, int]
-    ego_src: np.ndarray
-    ego_pad: int
     visit_hist: np.ndarray
     known_count: int
     target_noise: TargetNoise
     noise_rng: np.random.Generator
+
+    @property
+    def known(self) -> np.ndarray:
+        """(H, W) bool: explored free cells."""
+        p = self.pad
+        return self.known_padded[p:-p, p:-p]
+
+    @property
+    def visits(self) -> np.ndarray:
+        """(H, W) int32: how often each cell was inside the FoV."""
+        p = self.pad
+        return self.visits_padded[p:-p, p:-p]
+
+    @property
+    def fov_mask(self) -> np.ndarray:
+        """(H, W) bool: cells visible this step."""
+        p = self.pad
+        return self.fov_padded[p:-p, p:-p]
 
     @property
     def n_slots(self) -> int:

@@ -25,7 +25,9 @@ class Spawn:
 def _cells(mask: np.ndarray, what: str, occ: OccupancyMap) -> tuple[np.ndarray, np.ndarray]:
     ys, xs = np.nonzero(mask)
     if xs.size == 0:
-        raise ValueError(f"map {occ.name!r} has no room for the {what} spawns (no cell with enough clearance)")
+        raise ValueError(
+            f"map {occ.name!r} has no room for the {what} spawns (no cell with enough clearance)"
+        )
     return xs, ys
 
 

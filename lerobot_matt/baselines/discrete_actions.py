@@ -39,8 +39,8 @@ class DiscreteActionWrapper(gym.ActionWrapper):
             raise ValueError(f"env.action_space must be a Box of shape (2,), got {space!r}")
         if np.any(space.low > ACTION_TABLE.min(axis=0)) or np.any(space.high < ACTION_TABLE.max(axis=0)):
             raise ValueError(
-                f"env.action_space bounds low={space.low}, high={space.high} do not contain the DQN action table "
-                f"components {ACTION_COMPONENTS}"
+                f"env.action_space bounds low={space.low}, high={space.high} do not contain the DQN "
+                f"action table components {ACTION_COMPONENTS}"
             )
         self.action_space = spaces.Discrete(len(ACTION_TABLE))
 

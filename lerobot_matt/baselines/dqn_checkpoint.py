@@ -6,7 +6,9 @@ A checkpoint is a directory::
     DIR/dqn_checkpoint.json   {"type": "dqn", "format_version", "action_table", "config", "training"}
 
 ``load_dqn_policy(DIR or DIR/model.zip)`` returns a :class:`DqnPolicy` whose ``act(obs)`` maps one raw
-env observation to a ``(2,) float32`` displacement, greedily (argmax Q, no exploration).
+env observation to a ``(2,) float32`` displacement, greedily (argmax Q, no exploration); its
+``reset(seed)`` / ``act(obs, env)`` also satisfy ``lerobot_matt.evaluation.methods.Method``.
+``read_checkpoint(path)`` validates a checkpoint without loading torch or SB3 (for early input checks).
 """
 
 from __future__ import annotations
@@ -95,15 +97,20 @@ class DqnPolicy:
         self.checkpoint = checkpoint
         self.ego_pool = checkpoint.config.ego_pool
 
-    def reset(self) -> None:
-        """Stateless (no history); kept for the evaluator's adapter protocol."""
+    def reset(self, seed: int | None = None) -> None:
+        """No state to clear (no history, greedy actions); matches the evaluator's ``Method.reset``."""
+        del seed
 
     def action_index(self, obs: dict[str, np.ndarray]) -> int:
         index, _ = self.model.predict(dqn_observation(obs, self.ego_pool), deterministic=True)
         return int(np.asarray(index).item())
 
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """(2,) float32 displacement of the greedy action for one env observation."""
+    def act(self, obs: dict[str, np.ndarray], env: Any = None) -> np.ndarray:
+        """(2,) float32 displacement of the greedy action for one raw env observation.
+
+        ``env`` is ignored; it is accepted so that the policy is also an evaluator ``Method``.
+        """
+        del env
         return discrete_to_continuous(self.action_index(obs))
 
 
@@ -112,5 +119,6 @@ def load_dqn_policy(path: str | Path, device: str = "cpu") -> DqnPolicy:
     from stable_baselines3 import DQN
 
     checkpoint = read_checkpoint(path)
-    model = DQN.load(str(checkpoint.model_path), device=device)
+    # A 1-slot replay buffer: inference never samples, and the trained size would be allocated otherwise.
+    model = DQN.load(str(checkpoint.model_path), device=device, custom_objects={"buffer_size": 1})
     return DqnPolicy(model, checkpoint)

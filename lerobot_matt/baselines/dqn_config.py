@@ -15,17 +15,18 @@ _COLLISION_MODES = ("block", "freeze", "terminate")
 class DqnConfig:
     """One DQN training run. Every field is validated at construction.
 
-    Env: ``maps`` are map specs for ``load_map`` (``.png``/``.json`` paths or ``procedural[:SEED]``); one
-    env per map runs in a ``DummyVecEnv`` (so the paper's four training maps train together).
-    ``env_preset`` names an ``lerobot_matt.envs.presets`` preset; ``collision_mode`` overrides its
-    ``AgentParams.collision_mode`` for training (``block`` by default: with the paper's reward, ending an
-    episode at a wall can be *more* rewarding than continuing while detected targets drift, and a frozen
-    robot yields only uninformative transitions). ``max_episode_steps`` truncates training episodes.
-    Observation: ``ego_pool`` average-pools the ego map (see ``dqn_observation``).
-    Network: ``map_embed_dim`` (CNN head width), ``target_dim`` / ``target_layers`` (matt_diff
-    ``TargetEncoder``), ``net_arch`` (hidden layers of the Q head).
-    SB3 DQN hyper-parameters keep their SB3 names; ``buffer_size`` bounds memory at about
-    ``2 * buffer_size * (4 * (128 / ego_pool)^2 + 180)`` bytes (16.5 KiB per observation at ``ego_pool=2``).
+        Env: ``maps`` are map specs for ``load_map`` (``.png``/``.json`` paths or ``procedural[:SEED]``); one
+        env per map runs in a ``DummyVecEnv`` (so the paper's four training maps train together).
+        ``env_preset`` names an ``lerobot_matt.envs.presets`` preset; ``collision_mode`` overrides its
+        ``AgentParams.collision_mode`` for training (``block`` by default: with the paper's reward, ending an
+        episode at a wall can be *more* rewarding than continuing while detected targets drift, and a frozen
+        robot yields only uninformative transitions). ``collision_penalty`` (>= 0, default 0 = the paper's
+    reward unchanged) is subtracted on steps that hit a wall. ``max_episode_steps`` truncates episodes.
+        Observation: ``ego_pool`` average-pools the ego map (see ``dqn_observation``).
+        Network: ``map_embed_dim`` (CNN head width), ``target_dim`` / ``target_layers`` (matt_diff
+        ``TargetEncoder``), ``net_arch`` (hidden layers of the Q head).
+        SB3 DQN hyper-parameters keep their SB3 names; ``buffer_size`` bounds memory at about
+    ``2 * buffer_size * (4 * (128 / ego_pool)^2 + 180)`` bytes (16.5 KiB per observation at ego_pool=2).
     """
 
     maps: tuple[str, ...]
@@ -33,6 +34,7 @@ class DqnConfig:
     seed: int = 0
     env_preset: str = "reference"
     collision_mode: str = "block"
+    collision_penalty: float = 0.0
     max_episode_steps: int = 500
     ego_pool: int = 2
     map_embed_dim: int = 256
@@ -81,10 +83,18 @@ class DqnConfig:
             raise ValueError(
                 f"DqnConfig.collision_mode must be one of {_COLLISION_MODES}, got {self.collision_mode!r}"
             )
-        if not self.net_arch or any(isinstance(h, bool) or not isinstance(h, int) or h <= 0 for h in self.net_arch):
+        if not self.net_arch or any(
+            isinstance(h, bool) or not isinstance(h, int) or h <= 0 for h in self.net_arch
+        ):
             raise ValueError(f"DqnConfig.net_arch must be positive ints, got {self.net_arch!r}")
         if self.target_dim % 4 != 0:
-            raise ValueError(f"DqnConfig.target_dim must be divisible by 4 (attention heads), got {self.target_dim}")
+            raise ValueError(
+                f"DqnConfig.target_dim must be divisible by 4 (attention heads), got {self.target_dim}"
+            )
+        if not (isinstance(self.collision_penalty, int | float) and 0.0 <= self.collision_penalty < math.inf):
+            raise ValueError(
+                f"DqnConfig.collision_penalty must be finite and >= 0, got {self.collision_penalty!r}"
+            )
         for name in ("learning_rate", "max_grad_norm"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -103,5 +113,5 @@ class DqnConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"DqnConfig got unknown fields {unknown}")
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
         return cls(**values)

@@ -50,6 +50,8 @@ def dqn_observation_space(env_space: spaces.Space, ego_pool: int) -> spaces.Dict
     sub: dict[str, spaces.Space] = {}
     for key in OBS_KEYS:
         space = env_space.spaces[key]
+        if space.shape is None:
+            raise ValueError(f"env observation space {key!r} has no shape: {space!r}")
         if key == EGO_MAP_KEY:
             c, h, w = space.shape
             if ego_pool < 1 or h % ego_pool or w % ego_pool:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import DQN
@@ -37,6 +39,8 @@ class DqnTrainResult:
 class _ProgressCallback(BaseCallback):
     """tqdm bar over env steps with steps/s, epsilon and the recent mean episode reward."""
 
+    model: DQN
+
     def __init__(self, total: int, enabled: bool) -> None:
         super().__init__()
         self.total = total
@@ -56,7 +60,9 @@ class _ProgressCallback(BaseCallback):
         if self.n_calls % 50 == 0:
             buffer = self.model.ep_info_buffer
             reward = float(np.mean([e["r"] for e in buffer])) if buffer else float("nan")
-            self.bar.set_postfix(eps=f"{self.model.exploration_rate:.2f}", ep_rew=f"{reward:.1f}", ep=self.episodes)
+            self.bar.set_postfix(
+                eps=f"{self.model.exploration_rate:.2f}", ep_rew=f"{reward:.1f}", ep=self.episodes
+            )
         return True
 
     def _on_training_end(self) -> None:
@@ -66,14 +72,20 @@ class _ProgressCallback(BaseCallback):
 
 def build_model(config: DqnConfig) -> DQN:
     """The SB3 DQN over one env per map (``DummyVecEnv``), seeded with ``config.seed``."""
-    fns = [(lambda spec=spec: Monitor(make_dqn_env(config, spec))) for spec in config.maps]
-    vec_env = DummyVecEnv(fns)
+
+    def env_fn(spec: str) -> Callable[[], gym.Env]:
+        return lambda: Monitor(make_dqn_env(config, spec))
+
+    vec_env = DummyVecEnv([env_fn(spec) for spec in config.maps])
     policy_kwargs = {
         "features_extractor_class": TrackingFeaturesExtractor,
         "features_extractor_kwargs": {
             "map_embed_dim": config.map_embed_dim,
             "target_encoder": TargetEncoderConfig(
-                dim=config.target_dim, n_layers=config.target_layers, ff_dim=2 * config.target_dim, dropout=0.0
+                dim=config.target_dim,
+                n_layers=config.target_layers,
+                ff_dim=2 * config.target_dim,
+                dropout=0.0,
             ),
         },
         "net_arch": list(config.net_arch),
@@ -135,4 +147,4 @@ def train_dqn(config: DqnConfig, out_dir: str | Path, progress: bool = True) -> 
     write_metadata(out, config, training)
     if interrupted:
         raise KeyboardInterrupt
-    return DqnTrainResult(out, done, wall, training["env_steps_per_s"], callback.episodes, mean_reward)
+    return DqnTrainResult(out, done, wall, done / wall if wall > 0 else 0.0, callback.episodes, mean_reward)

@@ -18,6 +18,7 @@ from torch import Tensor, nn
 
 from lerobot_matt.policies.matt_diff.encoders.target_encoder import TargetEncoder, TargetEncoderConfig
 
+
 class TrackingFeaturesExtractor(BaseFeaturesExtractor):
     """Features of the DQN Q-network over the :mod:`~lerobot_matt.baselines.dqn_observation` space."""
 

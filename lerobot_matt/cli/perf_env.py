@@ -29,8 +29,11 @@ def measure(
     import lerobot_matt  # noqa: F401  (registers the env id)
 
     env = gym.make(
-        "lerobot_matt/Tracking-v0", map=map_spec, preset=preset, num_targets=num_targets, collision_mode="block",
-        max_episode_steps=10**9,
+        "lerobot_matt/Tracking-v0",
+        map=map_spec,
+        preset=preset,
+        num_targets=num_targets,
+        collision_mode="block",
     )
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)

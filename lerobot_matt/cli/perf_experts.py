@@ -16,9 +16,11 @@ from typing import Any
 import numpy as np
 
 
-def _env_factory(backend: str, map_spec: str) -> Any:
+def _env_factory(backend: str, map_spec: str, preset: str, steps: int) -> Any:
+    """The gym env (``block`` collisions: a rejected move is counted, the episode goes on) or the
+    bare world functions with the same preset."""
     from lerobot_matt.dataset_builders.experts.rollout import WorldEnv
-    from lerobot_matt.envs.world import AgentParams, WorldParams, load_map
+    from lerobot_matt.envs.world import load_map
 
     if backend in ("auto", "env"):
         try:
@@ -26,18 +28,26 @@ def _env_factory(backend: str, map_spec: str) -> Any:
 
             import lerobot_matt  # noqa: F401  (registers the gym id)
 
-            return gym.make("lerobot_matt/Tracking-v0", map=map_spec, collision_mode="block")
-        except Exception as e:  # the env may not accept these kwargs (or exist) in a partial checkout
+            return gym.make(
+                "lerobot_matt/Tracking-v0",
+                map=map_spec,
+                preset=preset,
+                collision_mode="block",
+                max_episode_steps=steps,
+                disable_env_checker=True,
+            )
+        except Exception as e:  # a partial checkout may lack the env
             if backend == "env":
                 raise
             print(
-                f"[perf experts] gym env unavailable ({type(e).__name__}: {e}); using --backend world",
+                f"[perf experts] gym env unavailable ({type(e).__name__}: {e}); using the world backend",
                 file=sys.stderr,
             )
-    occ = load_map(map_spec)
-    # Reference dynamics (momentum 0.5, heading smoothing 0.3), block collisions.
-    params = WorldParams(agent=AgentParams(momentum=0.5, heading_smoothing=0.3, collision_mode="block"))
-    return WorldEnv(occ, params)
+    from lerobot_matt.envs.presets import make_params
+
+    params = make_params(preset)
+    params = dataclasses.replace(params, agent=dataclasses.replace(params.agent, collision_mode="block"))
+    return WorldEnv(load_map(map_spec), params)
 
 
 def summarise(stats: list[Any]) -> dict[str, Any]:
@@ -71,12 +81,27 @@ def summarise(stats: list[Any]) -> dict[str, Any]:
     }
 
 
-def run(args: argparse.Namespace) -> int:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from tqdm import tqdm
+_WORKER_CACHE: dict[tuple[str, str, str, str, int], tuple[Any, Any]] = {}
 
+
+def _episode(job: tuple[str, str, int, int, str, str]) -> Any:
+    """One episode; env and expert are cached per process (the expert builds its OMPL objects lazily)."""
     from lerobot_matt.dataset_builders.experts import make_expert
     from lerobot_matt.dataset_builders.experts.rollout import run_episode
+
+    map_spec, name, seed, steps, preset, backend = job
+    key = (map_spec, name, preset, backend, steps)
+    if key not in _WORKER_CACHE:
+        _WORKER_CACHE[key] = (_env_factory(backend, map_spec, preset, steps), make_expert(name))
+    env, expert = _WORKER_CACHE[key]
+    return run_episode(expert, env, seed, steps, map_name=map_spec)
+
+
+def run(args: argparse.Namespace) -> int:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import multiprocessing as mp
+
+    from tqdm import tqdm
 
     names = [n.strip() for n in args.experts.split(",") if n.strip()]
     result: dict[str, Any] = {
@@ -84,29 +109,42 @@ def run(args: argparse.Namespace) -> int:
         "episodes_per_map": args.episodes,
         "steps": args.steps,
         "seed": args.seed,
+        "preset": args.preset,
+        "backend": args.backend,
+        "workers": args.workers,
         "experts": {},
         "per_map": {},
     }
-    all_stats: dict[str, list[Any]] = {n: [] for n in names}
-    total = len(args.map) * len(names) * args.episodes
-    with tqdm(total=total, desc="perf experts", file=sys.stderr, disable=args.quiet) as bar:
-        for map_spec in args.map:
-            env = _env_factory(args.backend, map_spec)
-            result["per_map"][map_spec] = {}
-            for name in names:
-                expert = make_expert(name)
+    jobs = [
+        (m, n, args.seed + i, args.steps, args.preset, args.backend)
+        for m in args.map
+        for n in names
+        for i in range(args.episodes)
+    ]
+    with tqdm(total=len(jobs), desc="perf experts", file=sys.stderr, disable=args.quiet) as bar:
+        if args.workers <= 1:
+            stats = []
+            for job in jobs:
+                stats.append(_episode(job))
+                bar.update(1)
+        else:
+            # spawn: nothing OMPL-related is inherited; each worker builds its own planners.
+            with mp.get_context("spawn").Pool(args.workers) as pool:
                 stats = []
-                for i in range(args.episodes):
-                    stats.append(run_episode(expert, env, args.seed + i, args.steps, map_name=map_spec))
+                for st in pool.imap(_episode, jobs):
+                    stats.append(st)
                     bar.update(1)
-                all_stats[name].extend(stats)
-                result["per_map"][map_spec][name] = summarise(stats)
-                if args.per_episode:
-                    result["per_map"][map_spec][name]["episodes_detail"] = [
-                        {k: v for k, v in dataclasses.asdict(s).items() if k != "rrt_ms"} for s in stats
-                    ]
-    for name in names:
-        result["experts"][name] = summarise(all_stats[name])
+    for m in args.map:
+        result["per_map"][m] = {}
+        for n in names:
+            sel = [s for s, j in zip(stats, jobs, strict=True) if j[0] == m and j[1] == n]
+            result["per_map"][m][n] = summarise(sel)
+            if args.per_episode:
+                result["per_map"][m][n]["episodes_detail"] = [
+                    {k: v for k, v in dataclasses.asdict(s).items() if k != "rrt_ms"} for s in sel
+                ]
+    for n in names:
+        result["experts"][n] = summarise([s for s, j in zip(stats, jobs, strict=True) if j[1] == n])
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -130,11 +168,18 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=int, default=57)
     p.add_argument("--experts", default="frontier,uncertainty,time")
     p.add_argument(
+        "--preset",
+        choices=("paper", "reference"),
+        default="paper",
+        help="env dynamics preset (the collision mode is forced to block)",
+    )
+    p.add_argument(
         "--backend",
         choices=("auto", "env", "world"),
         default="auto",
         help="the gym env (ego maps included) or the bare world functions",
     )
+    p.add_argument("--workers", type=int, default=1, help="episode processes (timings: use 1)")
     p.add_argument("--per-episode", action="store_true", help="include per-episode figures in the JSON")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

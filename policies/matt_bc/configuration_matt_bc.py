@@ -113,7 +113,9 @@ class MattBcConfig(PreTrainedConfig):
         if not self.head_hidden_dims or any(
             isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.head_hidden_dims
         ):
-            raise ValueError(f"MattBcConfig.head_hidden_dims must be positive ints, got {self.head_hidden_dims!r}")
+            raise ValueError(
+                f"MattBcConfig.head_hidden_dims must be positive ints, got {self.head_hidden_dims!r}"
+            )
         if self.optimizer_lr <= 0:
             raise ValueError(f"MattBcConfig.optimizer_lr must be > 0, got {self.optimizer_lr!r}")
         if self.scheduler_warmup_steps < 0:
@@ -199,7 +201,9 @@ class MattBcConfig(PreTrainedConfig):
             if not ok:
                 problems.append(f"input feature '{key}' has shape {shape}, expected {want}")
             elif feats[key].type is not FeatureType.STATE:
-                problems.append(f"input feature '{key}' has type {feats[key].type}, expected STATE (an array)")
+                problems.append(
+                    f"input feature '{key}' has type {feats[key].type}, expected STATE (an array)"
+                )
         action = (self.output_features or {}).get(ACTION)
         if action is None or tuple(action.shape) != (ACTION_DIM,):
             got = "missing" if action is None else f"shape {tuple(action.shape)}"

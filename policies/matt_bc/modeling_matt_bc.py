@@ -18,12 +18,12 @@ from collections import deque
 from typing import Any
 
 import torch
-from torch import Tensor, nn
-
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.policies.utils import populate_queues
 from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor, nn
 
+from lerobot_matt.dataset_builders.features import decode_ego_map
 from lerobot_matt.policies.matt_bc.configuration_matt_bc import MattBcConfig
 from lerobot_matt.policies.matt_diff.encoders import FrameEncoder
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
@@ -88,7 +88,7 @@ class MattBcPolicy(PreTrainedPolicy):
         if target.ndim != 3 or target.shape[1] != horizon or target.shape[2] != self.config.action_dim:
             raise ValueError(
                 f"MattBc batch '{ACTION}' has shape {tuple(target.shape)}, expected "
-                f"(B, horizon={horizon}, {self.config.action_dim}) (train with this config's delta timestamps)"
+                f"(B, horizon={horizon}, {self.config.action_dim}) (use this config's delta timestamps)"
             )
         pred = self._head(self._encode_window(batch))
         err = (pred - target).pow(2)  # (B, H, A)
@@ -151,7 +151,9 @@ class MattBcPolicy(PreTrainedPolicy):
 
     def encode_frames(self, batch: dict[str, Tensor]) -> Tensor:
         """Single frames: state (N, 3), targets (N, K, 5), mask (N, K), ego_map (N, 4, S, S) -> c (N, D)."""
-        ego = batch[OBS_EGO_MAP] if self.config.use_map_encoder else None
+        # The dataset stores the ego map as uint8 codes (LeRobot hands them over as int64); the env gives
+        # float32. decode_ego_map maps codes to the env's exact values and passes floats through.
+        ego = decode_ego_map(batch[OBS_EGO_MAP]) if self.config.use_map_encoder else None
         return self.frame_encoder(ego, batch[OBS_TARGETS], batch[OBS_TARGET_MASK], batch[OBS_STATE])
 
     def _encode_window(self, batch: dict[str, Tensor]) -> Tensor:

@@ -190,7 +190,9 @@ class MattDiffConfig(DiffusionConfig):
             if not ok:
                 problems.append(f"input feature '{key}' has shape {shape}, expected {expected}")
             elif feats[key].type is not FeatureType.STATE:
-                problems.append(f"input feature '{key}' has type {feats[key].type}, expected STATE (an array)")
+                problems.append(
+                    f"input feature '{key}' has type {feats[key].type}, expected STATE (an array)"
+                )
         action = self.output_features.get(ACTION)
         if action is None or tuple(action.shape) != (ACTION_DIM,):
             got = "missing" if action is None else f"shape {tuple(action.shape)}"

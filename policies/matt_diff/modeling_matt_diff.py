@@ -76,7 +76,7 @@ class MattDiffModel(DiffusionModel):
     def check_batch(self, batch: dict[str, Tensor], with_time: bool) -> None:
         """Raise ValueError naming a missing key or a wrong shape (``with_time``: (B, T_o, ...) tensors)."""
         cfg = self.config
-        lead = "(B, T_o=%d, " % cfg.n_obs_steps if with_time else "(B, "
+        lead = f"(B, T_o={cfg.n_obs_steps}, " if with_time else "(B, "
         expected = {
             OBS_STATE: lead + "3)",
             OBS_TARGETS: lead + "K, 5)",
@@ -98,7 +98,9 @@ class MattDiffModel(DiffusionModel):
             if ok and key == OBS_TARGETS:
                 ok = t.shape[-1] == 5
             if not ok:
-                raise ValueError(f"MattDiff batch '{key}' has shape {tuple(t.shape)}, expected {expected[key]}")
+                raise ValueError(
+                    f"MattDiff batch '{key}' has shape {tuple(t.shape)}, expected {expected[key]}"
+                )
         if batch[OBS_TARGETS].shape[:-1] != batch[OBS_TARGET_MASK].shape:
             raise ValueError(
                 f"MattDiff batch '{OBS_TARGETS}' {tuple(batch[OBS_TARGETS].shape)} and '{OBS_TARGET_MASK}' "

@@ -2,7 +2,8 @@
 2-D sinusoidal positions + a learned per-resolution embedding -> Performer -> mean pooling.
 
 Shapes: ``N`` frames (``B * T_o`` in the policy), ``C`` ego-map channels (4), ``S`` ego-map side (128),
-``E`` embedding width. ``MapEncoder(cfg)(ego_map (N, C, S, S)) -> (N, E)``.
+``E`` embedding width. ``MapEncoder(cfg)(ego_map (N, C, S, S)) -> (N, E)``. The ego map is float in [0, 1]
+(env) or the dataset's integer codes k = 255 * value (decoded here, bit-identical to the env's floats).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import torch
 from einops import rearrange
 from torch import Tensor, nn
 
+from lerobot_matt.dataset_builders.features import decode_ego_map
 from lerobot_matt.policies.matt_diff.encoders.performer import Performer, PerformerConfig
 
 
@@ -48,13 +50,14 @@ class MapEncoderConfig:
         for stage, patch in zip(self.token_stages, self.patch_sizes, strict=True):
             if not 0 <= stage < len(self.stem_channels):
                 raise ValueError(
-                    f"MapEncoderConfig.token_stages contains {stage}, outside 0..{len(self.stem_channels) - 1}"
+                    f"MapEncoderConfig.token_stages contains {stage}, "
+                    f"outside 0..{len(self.stem_channels) - 1}"
                 )
             side = self.stage_side(stage)
             if patch <= 0 or side % patch != 0:
                 raise ValueError(
-                    f"MapEncoderConfig.patch_sizes: patch {patch} does not tile the {side}x{side} features of "
-                    f"stage {stage} (image_size={self.image_size})"
+                    f"MapEncoderConfig.patch_sizes: patch {patch} does not tile the {side}x{side} "
+                    f"features of stage {stage} (image_size={self.image_size})"
                 )
 
     def stage_side(self, stage: int) -> int:
@@ -78,7 +81,9 @@ def _group_norm(channels: int) -> nn.GroupNorm:
 
 
 class _ConvStage(nn.Module):
-    """Conv3x3 stride 2 -> GN -> GELU -> depthwise Conv3x3 -> GN -> GELU. (N, Ci, S, S) -> (N, Co, S/2, S/2)."""
+    """Conv3x3 stride 2 -> GN -> GELU -> depthwise Conv3x3 -> GN -> GELU.
+
+    (N, Ci, S, S) -> (N, Co, S/2, S/2)."""
 
     def __init__(self, c_in: int, c_out: int) -> None:
         super().__init__()
@@ -109,7 +114,7 @@ def sinusoidal_positions_2d(rows: int, cols: int, dim: int) -> Tensor:
 
 
 class MapEncoder(nn.Module):
-    """Encodes egocentric maps. ego_map (N, C, S, S) float in [0, 1] -> (N, E)."""
+    """Encodes egocentric maps. ego_map (N, C, S, S) float in [0, 1] or integer codes -> (N, E)."""
 
     def __init__(self, config: MapEncoderConfig) -> None:
         super().__init__()
@@ -142,11 +147,13 @@ class MapEncoder(nn.Module):
         cfg = self.config
         expected = (cfg.in_channels, cfg.image_size, cfg.image_size)
         if ego_map.ndim != 4 or tuple(ego_map.shape[1:]) != expected:
-            raise ValueError(f"MapEncoder expects ego_map of shape (N, *{expected}), got {tuple(ego_map.shape)}")
-        x = ego_map * self.in_scale + self.in_bias
+            raise ValueError(
+                f"MapEncoder expects ego_map of shape (N, *{expected}), got {tuple(ego_map.shape)}"
+            )
+        x = decode_ego_map(ego_map) * self.in_scale + self.in_bias
         feats = []
-        for stage in self.stages:
-            x = stage(x)
+        for conv_stage in self.stages:
+            x = conv_stage(x)
             feats.append(x)
         token_sets = []
         for level, (stage, patch) in enumerate(zip(cfg.token_stages, cfg.patch_sizes, strict=True)):

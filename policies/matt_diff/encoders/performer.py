@@ -45,9 +45,7 @@ class PerformerConfig:
             raise ValueError(f"PerformerConfig.dropout must be in [0, 1), got {self.dropout}")
 
 
-def orthogonal_gaussian_matrix(
-    n_features: int, dim: int, generator: torch.Generator | None = None
-) -> Tensor:
+def orthogonal_gaussian_matrix(n_features: int, dim: int, generator: torch.Generator | None = None) -> Tensor:
     """(M, d) matrix whose rows are orthogonal within blocks of d and have chi(d)-distributed norms,
     so each row is marginally N(0, I_d) (FAVOR+'s orthogonal random features)."""
     blocks = []

@@ -46,7 +46,9 @@ class TargetEncoderConfig:
             if getattr(self, name) <= 0:
                 raise ValueError(f"TargetEncoderConfig.{name} must be > 0, got {getattr(self, name)}")
         if self.dim % self.n_heads != 0:
-            raise ValueError(f"TargetEncoderConfig.dim={self.dim} must be divisible by n_heads={self.n_heads}")
+            raise ValueError(
+                f"TargetEncoderConfig.dim={self.dim} must be divisible by n_heads={self.n_heads}"
+            )
         if not 0.0 <= self.dropout < 1.0:
             raise ValueError(f"TargetEncoderConfig.dropout must be in [0, 1), got {self.dropout}")
         if self.sigma_bar_px <= 1.0:

@@ -49,10 +49,15 @@ def make_grid(make_free: Callable[..., np.ndarray]) -> Callable[..., PlanningGri
 
 @pytest.fixture
 def make_occupancy(make_free: Callable[..., np.ndarray]) -> Callable[..., object]:
-    """An env ``OccupancyMap`` from a synthetic kind or a map spec (``procedural:SEED`` or a png)."""
+    """An env ``OccupancyMap``: a synthetic kind, ``small:SEED`` (a ~550 px procedural floor plan) or a map
+    spec (``procedural:SEED`` or a png)."""
 
-    def factory(spec: str = "procedural:1") -> object:
-        from lerobot_matt.envs.world import OccupancyMap, load_map
+    def factory(spec: str = "small:1") -> object:
+        from lerobot_matt.envs.world import FloorPlanParams, OccupancyMap, generate_floor_plan, load_map
+
+        if spec.startswith("small:"):
+            rng = np.random.default_rng(int(spec.split(":")[1]))
+            return generate_floor_plan(rng, FloorPlanParams(min_side=500, max_side=600))
 
         if spec in ("rooms", "split", "gap", "open"):
             free = make_free(spec)
@@ -66,7 +71,7 @@ def make_occupancy(make_free: Callable[..., np.ndarray]) -> Callable[..., object
 def make_env(make_occupancy: Callable[..., object]) -> Callable[..., object]:
     """A ``WorldEnv`` with the reference dynamics (momentum 0.5, heading smoothing 0.3), block mode."""
 
-    def factory(spec: str = "procedural:1", **agent_kw: object) -> object:
+    def factory(spec: str = "small:1", **agent_kw: object) -> object:
         from lerobot_matt.dataset_builders.experts.rollout import WorldEnv
         from lerobot_matt.envs.world import AgentParams, WorldParams
 

@@ -45,6 +45,10 @@ def test_defaults_are_valid_and_margin_is_8px() -> None:
 
 
 def test_make_expert_names() -> None:
-    assert {make_expert(n).name for n in ("frontier", "uncertainty", "time")} == {"frontier", "uncertainty", "time"}
+    assert {make_expert(n).name for n in ("frontier", "uncertainty", "time")} == {
+        "frontier",
+        "uncertainty",
+        "time",
+    }
     with pytest.raises(ValueError, match="expert name"):
         make_expert("random")

@@ -29,7 +29,7 @@ def test_frontier_at_known_unknown_interface_in_reachable_region(make_grid) -> N
     g, _, maps = _setup(make_grid, "open", 100)
     reachable = g.levels[0].labels == g.component(0, np.array([40.0, 80.0]))
     fr = detect_frontiers(maps, reachable, g.cell, FrontierParams().detect_radius_px)
-    ys, xs = np.nonzero(fr)
+    _ys, xs = np.nonzero(fr)
     assert xs.size > 0
     fx = (xs + 0.5) * g.cell
     assert fx.min() >= 100 - FrontierParams().detect_radius_px - g.cell and fx.max() <= 100 + g.cell

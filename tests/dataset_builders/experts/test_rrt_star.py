@@ -1,3 +1,4 @@
+import itertools
 import pickle
 
 import numpy as np
@@ -14,7 +15,7 @@ def _planner(grid, **kw) -> RrtStarPlanner:
 
 def _assert_valid_path(grid, coarse: np.ndarray) -> None:
     fine = grid.to_fine(coarse)
-    for a, b in zip(fine[:-1], fine[1:], strict=True):
+    for a, b in itertools.pairwise(fine):
         assert grid.segment_valid(0, a, b)
 
 

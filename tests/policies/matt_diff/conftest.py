@@ -13,6 +13,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 import lerobot_matt  # noqa: F401  (registers matt_diff / matt_tracking)
+from lerobot_matt.dataset_builders.features import NEXT_DONE, NEXT_REWARD, dataset_features, encode_ego_map
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
 
@@ -46,6 +47,11 @@ def policy_features(n_slots: int = K_SLOTS, map_size: int = MAP_SIZE) -> dict[st
 
 
 @pytest.fixture
+def make_policy_features() -> Callable[..., dict[str, PolicyFeature]]:
+    return policy_features
+
+
+@pytest.fixture
 def make_config() -> Callable[..., MattDiffConfig]:
     def _make(tiny: bool = True, **overrides: Any) -> MattDiffConfig:
         kwargs: dict[str, Any] = {
@@ -63,7 +69,9 @@ def make_config() -> Callable[..., MattDiffConfig]:
 
 
 def random_frame(gen: torch.Generator, batch: int, n_slots: int = K_SLOTS) -> dict[str, torch.Tensor]:
-    """One observation per sample, world frame: state (B, 3), targets (B, K, 5), mask (B, K), ego (B, 4, S, S)."""
+    """One observation per sample (world frame).
+
+    state (B, 3), targets (B, K, 5), mask (B, K), ego_map (B, 4, S, S)."""
     pos = torch.rand(batch, 2, generator=gen) * 400
     theta = (torch.rand(batch, 1, generator=gen) * 2 - 1) * torch.pi
     mu = torch.rand(batch, n_slots, 2, generator=gen) * 400
@@ -104,29 +112,16 @@ def make_window() -> Callable[..., dict[str, torch.Tensor]]:
     return _make
 
 
-def dataset_features(n_slots: int = K_SLOTS) -> dict[str, dict[str, Any]]:
-    """LeRobotDataset features of docs/CONTRACT.md."""
-    return {
-        OBS_STATE: {"dtype": "float32", "shape": (3,), "names": ["x", "y", "theta"]},
-        OBS_TARGETS: {"dtype": "float32", "shape": (n_slots, 5), "names": None},
-        OBS_TARGET_MASK: {"dtype": "float32", "shape": (n_slots,), "names": None},
-        OBS_EGO_MAP: {"dtype": "float32", "shape": (4, MAP_SIZE, MAP_SIZE), "names": None},
-        ACTION: {"dtype": "float32", "shape": (2,), "names": ["dx", "dy"]},
-        "next.reward": {"dtype": "float32", "shape": (1,), "names": None},
-        "next.done": {"dtype": "bool", "shape": (1,), "names": None},
-    }
-
-
 def write_synthetic_dataset(
     root: Path, n_episodes: int = 2, n_frames: int = 24, seed: int = 0, drop: str | None = None
 ) -> Path:
-    """Writes a LeRobotDataset v3 with the contract's features (random but well-formed values).
+    """Writes a LeRobotDataset v3 with the builder's features (random but well-formed values).
 
     ``drop`` leaves one feature out (for the bad-input tests).
     """
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    features = dataset_features()
+    features = dataset_features(K_SLOTS)
     if drop is not None:
         features.pop(drop)
     ds = LeRobotDataset.create(
@@ -143,10 +138,10 @@ def write_synthetic_dataset(
                     [rng.uniform(0, 400, (K_SLOTS, 2)), np.tile([100.0, 0.0, 100.0], (K_SLOTS, 1))], axis=1
                 ).astype(np.float32),
                 OBS_TARGET_MASK: (rng.random(K_SLOTS) > 0.5).astype(np.float32),
-                OBS_EGO_MAP: (rng.random((4, MAP_SIZE, MAP_SIZE)) > 0.8).astype(np.float32),
+                OBS_EGO_MAP: encode_ego_map((rng.random((4, MAP_SIZE, MAP_SIZE)) > 0.8).astype(np.float32)),
                 ACTION: action,
-                "next.reward": np.array([-1.0], dtype=np.float32),
-                "next.done": np.array([t == n_frames - 1]),
+                NEXT_REWARD: np.array([-1.0], dtype=np.float32),
+                NEXT_DONE: np.array([t == n_frames - 1]),
                 "task": "frontier exploration",
             }
             frame = {k: v for k, v in frame.items() if k in features or k == "task"}

@@ -1,6 +1,5 @@
-from collections.abc import Callable
-
 import re
+from collections.abc import Callable
 
 import pytest
 from lerobot.configs import FeatureType, PolicyFeature, PreTrainedConfig
@@ -9,7 +8,6 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
 from lerobot_matt.policies.matt_diff.presets import PRESET_NAMES, policy_kwargs, preset_path
-from tests.policies.matt_diff.conftest import policy_features
 
 
 def test_registered_under_matt_diff() -> None:
@@ -37,12 +35,17 @@ def test_valid_features_pass(make_config: Callable[..., MattDiffConfig]) -> None
     ],
 )
 def test_missing_feature_names_feature_and_shape(
-    make_config: Callable[..., MattDiffConfig], key: str, expected: str
+    make_policy_features: Callable[..., dict],
+    make_config: Callable[..., MattDiffConfig],
+    key: str,
+    expected: str,
 ) -> None:
-    feats = policy_features()
+    feats = make_policy_features()
     feats.pop(key)
     cfg = make_config(input_features=feats)
-    with pytest.raises(ValueError, match=re.escape(f"missing input feature '{key}' (expected shape {expected}")):
+    with pytest.raises(
+        ValueError, match=re.escape(f"missing input feature '{key}' (expected shape {expected}")
+    ):
         cfg.validate_features()
 
 
@@ -56,16 +59,22 @@ def test_missing_feature_names_feature_and_shape(
     ],
 )
 def test_wrong_shape_names_feature_and_shape(
-    make_config: Callable[..., MattDiffConfig], key: str, shape: tuple, expected: str
+    make_policy_features: Callable[..., dict],
+    make_config: Callable[..., MattDiffConfig],
+    key: str,
+    shape: tuple,
+    expected: str,
 ) -> None:
-    feats = policy_features()
+    feats = make_policy_features()
     feats[key] = PolicyFeature(type=FeatureType.STATE, shape=shape)
     with pytest.raises(ValueError, match=re.escape(f"'{key}' has shape {shape}, expected {expected}")):
         make_config(input_features=feats).validate_features()
 
 
-def test_ablation_does_not_need_the_map(make_config: Callable[..., MattDiffConfig]) -> None:
-    feats = policy_features()
+def test_ablation_does_not_need_the_map(
+    make_policy_features: Callable[..., dict], make_config: Callable[..., MattDiffConfig]
+) -> None:
+    feats = make_policy_features()
     feats.pop(OBS_EGO_MAP)
     make_config(input_features=feats, use_map_encoder=False).validate_features()
 

@@ -10,7 +10,6 @@ from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConf
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK
 from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
 from lerobot_matt.policies.matt_diff.presets import policy_kwargs
-from tests.policies.matt_diff.conftest import policy_features
 
 Frame = Callable[..., dict[str, torch.Tensor]]
 
@@ -24,7 +23,9 @@ def test_factory_finds_policy_by_convention() -> None:
     assert get_policy_class("matt_diff") is MattDiffPolicy
 
 
-def test_training_forward_and_backward(make_config: Callable[..., MattDiffConfig], make_window: Callable) -> None:
+def test_training_forward_and_backward(
+    make_config: Callable[..., MattDiffConfig], make_window: Callable
+) -> None:
     cfg = make_config(n_obs_steps=3, horizon=16, n_action_steps=4)
     policy = build(cfg).train()
     loss, out = policy.forward(make_window(cfg, batch=3))
@@ -44,7 +45,9 @@ def test_global_conditioning_shape(make_config: Callable[..., MattDiffConfig], m
     assert policy.diffusion._prepare_global_conditioning(window).shape == (2, 3 * cfg.cond_dim)
 
 
-def test_predict_action_chunk_directly(make_config: Callable[..., MattDiffConfig], make_window: Callable, make_frame: Frame) -> None:
+def test_predict_action_chunk_directly(
+    make_config: Callable[..., MattDiffConfig], make_window: Callable, make_frame: Frame
+) -> None:
     cfg = make_config(n_obs_steps=2, horizon=16, n_action_steps=5)
     policy = build(cfg)
     chunk = policy.predict_action_chunk(make_window(cfg, batch=3))
@@ -60,7 +63,9 @@ def test_predict_action_chunk_directly(make_config: Callable[..., MattDiffConfig
     assert all(len(q) == 0 for q in policy._queues.values())
 
 
-def test_select_action_matches_predict_action_chunk(make_config: Callable[..., MattDiffConfig], make_frame: Frame) -> None:
+def test_select_action_matches_predict_action_chunk(
+    make_config: Callable[..., MattDiffConfig], make_frame: Frame
+) -> None:
     cfg = make_config(n_obs_steps=2, n_action_steps=4)
     policy = build(cfg)
     frame = make_frame(batch=2)
@@ -95,7 +100,9 @@ def test_each_frame_is_encoded_once(make_config: Callable[..., MattDiffConfig], 
     assert all(len(q) == 0 for q in policy._queues.values())
 
 
-def test_cached_embeddings_equal_fresh_encoding(make_config: Callable[..., MattDiffConfig], make_frame: Frame) -> None:
+def test_cached_embeddings_equal_fresh_encoding(
+    make_config: Callable[..., MattDiffConfig], make_frame: Frame
+) -> None:
     cfg = make_config(n_obs_steps=3, n_action_steps=2)
     policy = build(cfg)
     frames = [make_frame(batch=1, seed=s) for s in range(4)]
@@ -106,8 +113,13 @@ def test_cached_embeddings_equal_fresh_encoding(make_config: Callable[..., MattD
     torch.testing.assert_close(cached, policy.diffusion.encode_observations(window))
 
 
-def test_ablation_without_map(make_config: Callable[..., MattDiffConfig], make_window: Callable, make_frame: Frame) -> None:
-    feats = policy_features()
+def test_ablation_without_map(
+    make_policy_features: Callable[..., dict],
+    make_config: Callable[..., MattDiffConfig],
+    make_window: Callable,
+    make_frame: Frame,
+) -> None:
+    feats = make_policy_features()
     feats.pop(OBS_EGO_MAP)
     cfg = make_config(input_features=feats, use_map_encoder=False)
     policy = build(cfg)
@@ -128,10 +140,14 @@ def test_map_changes_the_actions(make_config: Callable[..., MattDiffConfig], mak
     other = dict(frame)
     other[OBS_EGO_MAP] = torch.zeros_like(frame[OBS_EGO_MAP])
     noise = torch.randn(1, 16, 2)
-    assert not torch.allclose(policy.predict_action_chunk(frame, noise), policy.predict_action_chunk(other, noise))
+    assert not torch.allclose(
+        policy.predict_action_chunk(frame, noise), policy.predict_action_chunk(other, noise)
+    )
 
 
-def test_bad_batch_names_key_and_shape(make_config: Callable[..., MattDiffConfig], make_frame: Frame, make_window: Callable) -> None:
+def test_bad_batch_names_key_and_shape(
+    make_config: Callable[..., MattDiffConfig], make_frame: Frame, make_window: Callable
+) -> None:
     cfg = make_config()
     policy = build(cfg)
     frame = make_frame()
@@ -140,11 +156,15 @@ def test_bad_batch_names_key_and_shape(make_config: Callable[..., MattDiffConfig
         policy.select_action(frame)
     window = make_window(cfg)
     window[OBS_EGO_MAP] = window[OBS_EGO_MAP][..., :64, :64]
-    with pytest.raises(ValueError, match=r"'observation.ego_map' has shape .* expected \(B, T_o=2, 4, 128, 128\)"):
+    with pytest.raises(
+        ValueError, match=r"'observation.ego_map' has shape .* expected \(B, T_o=2, 4, 128, 128\)"
+    ):
         policy.forward(window)
 
 
-def test_save_load_round_trip(make_config: Callable[..., MattDiffConfig], make_frame: Frame, tmp_path: Path) -> None:
+def test_save_load_round_trip(
+    make_config: Callable[..., MattDiffConfig], make_frame: Frame, tmp_path: Path
+) -> None:
     cfg = make_config()
     policy = build(cfg, seed=3)
     frame = make_frame(batch=2)

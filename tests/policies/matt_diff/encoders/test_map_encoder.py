@@ -5,7 +5,10 @@ from lerobot_matt.policies.matt_diff.encoders import MapEncoder, MapEncoderConfi
 
 
 def small_config(**kw: object) -> MapEncoderConfig:
-    args: dict = {"stem_channels": (8, 8, 8), "performer": PerformerConfig(dim=16, n_heads=2, n_layers=1, n_features=8)}
+    args: dict = {
+        "stem_channels": (8, 8, 8),
+        "performer": PerformerConfig(dim=16, n_heads=2, n_layers=1, n_features=8),
+    }
     args.update(kw)
     return MapEncoderConfig(**args)
 
@@ -56,3 +59,10 @@ def test_paper_size_matches_reference_parameter_count() -> None:
     # REFERENCE_SPEC section 4: the authors' map encoder has 5.70 M parameters.
     n = sum(p.numel() for p in MapEncoder(MapEncoderConfig()).parameters())
     assert abs(n - 5.70e6) / 5.70e6 < 0.02
+
+
+def test_integer_codes_equal_float_map() -> None:
+    # The dataset stores the ego map as uint8 codes k = 255 * value; LeRobot loads them as int64.
+    enc = MapEncoder(small_config()).eval()
+    codes = torch.randint(0, 256, (2, 4, 128, 128))
+    torch.testing.assert_close(enc(codes), enc(codes.float() / 255.0), rtol=0, atol=0)

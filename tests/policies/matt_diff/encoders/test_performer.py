@@ -3,7 +3,12 @@ import math
 import pytest
 import torch
 
-from lerobot_matt.policies.matt_diff.encoders import FavorSelfAttention, Performer, PerformerConfig, favor_attention
+from lerobot_matt.policies.matt_diff.encoders import (
+    FavorSelfAttention,
+    Performer,
+    PerformerConfig,
+    favor_attention,
+)
 from lerobot_matt.policies.matt_diff.encoders.performer import orthogonal_gaussian_matrix
 
 

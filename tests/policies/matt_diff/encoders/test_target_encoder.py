@@ -102,7 +102,9 @@ def test_bad_shapes_raise() -> None:
         encoder()(t, m[:, :3], p)
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [({"sigma_bar_px": 1.0}, "sigma_bar_px"), ({"dim": 30, "n_heads": 4}, "dim")])
+@pytest.mark.parametrize(
+    ("kwargs", "field"), [({"sigma_bar_px": 1.0}, "sigma_bar_px"), ({"dim": 30, "n_heads": 4}, "dim")]
+)
 def test_config_validation(kwargs: dict, field: str) -> None:
     with pytest.raises(ValueError, match=field):
         TargetEncoderConfig(**kwargs)

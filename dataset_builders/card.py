@@ -1,0 +1,70 @@
+"""The dataset card (README.md): experts, maps, counts, provenance and the full build config."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from huggingface_hub import DatasetCard
+from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
+from lerobot.datasets.utils import create_lerobot_dataset_card
+
+from lerobot_matt.dataset_builders.features import EXPERT_TASKS
+
+CARD_TAGS = ["matt-diff", "active-target-tracking", "expert-demonstrations", "lerobot_policy_matt_diff"]
+LICENSE = "apache-2.0"
+
+
+def card_description(build_meta: dict[str, Any]) -> str:
+    """Markdown for the card's "Dataset Description" section."""
+    rows = build_meta.get("episodes_per_expert_and_map", [])
+    table = "\n".join(f"| {r['expert']} | `{r['map']}` | {r['episodes']} |" for r in rows)
+    git = build_meta.get("git", {})
+    versions = ", ".join(f"{k} {v}" for k, v in build_meta.get("versions", {}).items() if v)
+    return "\n".join(
+        [
+            "Expert demonstrations for MATT-Diff (multimodal active target tracking by diffusion policy): "
+            "rollouts of the frontier, uncertainty-based hybrid and time-based hybrid planners in "
+            "`lerobot_matt/Tracking-v0`. The `task` string of every frame names the expert's behaviour.",
+            "",
+            f"- **Episodes:** {build_meta.get('episodes')} · **frames:** {build_meta.get('frames')} · fps 10",
+            "- **Experts (frame `task` string):** "
+            + ", ".join(f"{e} (`{EXPERT_TASKS[e]}`)" for e in build_meta["build_config"]["experts"]),
+            f"- **Maps:** {', '.join(m['spec'] for m in build_meta.get('maps', []))}",
+            f"- **Built with:** {versions}; git commit `{git.get('commit')}` (dirty: {git.get('dirty')})",
+            "- **Ego map:** `observation.ego_map` is stored as uint8 codes; the env's float32 values are "
+            "`codes / 255` (`lerobot_matt.dataset_builders.features.decode_ego_map`).",
+            "",
+            "| expert | map | episodes |",
+            "|---|---|---|",
+            table,
+            "",
+            "Rebuild exactly this dataset with:",
+            "",
+            f"```bash\n{build_meta.get('rebuild')}\n```",
+            "",
+            "Build config (also in `meta/matt_build.json`; per-episode provenance in "
+            "`meta/matt_episodes.jsonl`):",
+            "",
+            f"```json\n{json.dumps(build_meta['build_config'], indent=2)}\n```",
+        ]
+    )
+
+
+def make_card(root: Path, repo_id: str, build_meta: dict[str, Any]) -> DatasetCard:
+    """The card LeRobot's ``push_to_hub`` publishes (same template, our description)."""
+    meta = LeRobotDatasetMetadata(repo_id, root=root)
+    return create_lerobot_dataset_card(
+        tags=CARD_TAGS,
+        dataset_info=meta.info,
+        license=LICENSE,
+        repo_id=repo_id,
+        dataset_description=card_description(build_meta),
+    )
+
+
+def write_card(root: Path, repo_id: str, build_meta: dict[str, Any]) -> Path:
+    path = root / "README.md"
+    path.write_text(str(make_card(root, repo_id, build_meta)))
+    return path

@@ -1,0 +1,79 @@
+"""Per-episode journal: every finished episode is on disk before the writer sees it.
+
+A worker saves each episode it finishes as ``.matt_build/journal/episode_NNNNNN.npz`` (compressed,
+written to a temporary name and renamed, so a file is either complete or absent; 0.4 ms and about
+3 KB per frame). After a kill -9 the store rolls back to its last commit and the build replays the
+journaled episodes instead of regenerating them, so no finished episode is lost; the files are deleted
+once a commit covers them. Only arrays and JSON are stored (``allow_pickle=False``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_matt.dataset_builders.episode import EpisodeRecord
+from lerobot_matt.dataset_builders.plan import EpisodeSpec
+
+_PREFIX = "episode_"
+_FRAME = "frame:"
+_META = "meta_json"
+
+
+def journal_path(journal_dir: Path, index: int) -> Path:
+    return journal_dir / f"{_PREFIX}{index:06d}.npz"
+
+
+def write_journal(journal_dir: Path, record: EpisodeRecord) -> Path:
+    journal_dir.mkdir(parents=True, exist_ok=True)
+    path = journal_path(journal_dir, record.spec.index)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
+    meta = json.dumps({"spec": record.spec.to_dict(), "provenance": record.provenance}, default=_plain)
+    arrays = {f"{_FRAME}{key}": values for key, values in record.frames.items()}
+    with open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **arrays, **{_META: np.array(meta)})
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def read_journal(path: Path) -> EpisodeRecord:
+    with np.load(path, allow_pickle=False) as data:
+        meta = json.loads(str(data[_META]))
+        frames = {key[len(_FRAME) :]: data[key] for key in data.files if key.startswith(_FRAME)}
+    return EpisodeRecord(spec=EpisodeSpec(**meta["spec"]), frames=frames, provenance=meta["provenance"])
+
+
+def journaled_indices(journal_dir: Path) -> set[int]:
+    if not journal_dir.is_dir():
+        return set()
+    out = set()
+    for path in journal_dir.glob(f"{_PREFIX}*.npz"):
+        try:
+            out.add(int(path.stem[len(_PREFIX) :]))
+        except ValueError:
+            continue
+    return out
+
+
+def prune_journal(journal_dir: Path, below: int, temporaries: bool = False) -> None:
+    """Delete journal files of episodes ``< below`` (covered by a commit); with ``temporaries`` (only
+    while no worker runs) also the half-written files a killed worker left."""
+    if not journal_dir.is_dir():
+        return
+    for index in journaled_indices(journal_dir):
+        if index < below:
+            journal_path(journal_dir, index).unlink(missing_ok=True)
+    if temporaries:
+        for tmp in journal_dir.glob(".*.tmp.npz"):
+            tmp.unlink(missing_ok=True)
+
+
+def _plain(value: object) -> object:
+    if hasattr(value, "tolist"):
+        return value.tolist()  # type: ignore[no-any-return]
+    raise TypeError(f"not JSON-serialisable: {type(value).__name__}")

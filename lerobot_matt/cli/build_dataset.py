@@ -1,0 +1,96 @@
+"""``lerobot-matt build-dataset``: expert rollouts as a LeRobotDataset v3 (optionally pushed to the Hub)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+from lerobot_matt.dataset_builders.config import BuildConfig
+
+
+def _experts(value: str) -> tuple[str, ...]:
+    return tuple(part.strip() for part in value.split(",") if part.strip())
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "build-dataset",
+        help="collect expert demonstrations as a LeRobotDataset v3",
+        description="Roll out the expert planners in lerobot_matt/Tracking-v0 and write the episodes as a "
+        "LeRobotDataset v3 (resumable after Ctrl-C or kill -9 with --resume).",
+    )
+    p.add_argument("--repo-id", required=True, help="USER/NAME of the dataset")
+    p.add_argument(
+        "--root", required=True, type=Path, help="local dataset folder (must not exist unless --resume)"
+    )
+    p.add_argument("--maps", nargs="+", required=True, help="'procedural' or PNG/JSON map files")
+    p.add_argument(
+        "--experts",
+        type=_experts,
+        default=("frontier", "uncertainty", "time"),
+        help="comma-separated expert names (default: frontier,uncertainty,time)",
+    )
+    p.add_argument("--episodes", type=int, required=True, help="number of episodes")
+    p.add_argument("--max-steps", type=int, default=1000, help="steps per episode (default 1000)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="root seed of the episode plan (default 0)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted build in --root")
+    p.add_argument("--push-to-hub", action="store_true", help="push the finished dataset to the Hub")
+    p.add_argument("--private", action="store_true", help="with --push-to-hub: create a private repository")
+    p.add_argument("--checkpoint-every", type=int, default=10, help="episodes between commits (default 10)")
+    p.add_argument("--source", choices=("env", "synthetic"), default="env", help=argparse.SUPPRESS)
+    p.add_argument(
+        "--env-kwargs",
+        type=json.loads,
+        default={},
+        help='JSON object of extra gymnasium.make arguments, e.g. \'{"preset": "reference"}\'',
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from lerobot_matt.dataset_builders.builder import BuildInterrupted, build_dataset
+    from lerobot_matt.dataset_builders.hub import HubUnavailableError, push_dataset
+    from lerobot_matt.dataset_builders.store import BuildStateError
+
+    logging.basicConfig(level=logging.WARNING)
+    try:
+        config = BuildConfig(
+            repo_id=args.repo_id,
+            root=args.root,
+            maps=tuple(args.maps),
+            experts=args.experts,
+            episodes=args.episodes,
+            max_steps=args.max_steps,
+            workers=args.workers,
+            seed=args.seed,
+            resume=args.resume,
+            checkpoint_every=args.checkpoint_every,
+            source=args.source,
+            env_kwargs=args.env_kwargs,
+        )
+    except ValueError as exc:
+        print(f"lerobot-matt build-dataset: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        summary = build_dataset(config, progress=not args.no_progress)
+    except BuildStateError as exc:
+        print(f"lerobot-matt build-dataset: error: {exc}", file=sys.stderr)
+        return 2
+    except BuildInterrupted as exc:
+        print(f"\nlerobot-matt build-dataset: {exc}", file=sys.stderr)
+        return 130
+    print(summary.format())
+    if args.push_to_hub:
+        try:
+            push_dataset(config.root, config.repo_id, private=args.private or None)
+        except HubUnavailableError as exc:
+            print(f"lerobot-matt build-dataset: error: {exc}", file=sys.stderr)
+            return 1
+        print(f"pushed to https://huggingface.co/datasets/{config.repo_id}")
+    return 0

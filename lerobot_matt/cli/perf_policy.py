@@ -1,0 +1,241 @@
+"""``lerobot-matt perf policy``: MATT-Diff parameters, CPU inference latency per action chunk and
+training throughput with LeRobot's dataloader (samples/s, share of each step spent waiting for data).
+
+Inference runs on one thread on random weights (latency does not depend on the values). Training uses a
+built dataset (``--root``), LeRobot's LeRobotDataset with the policy's delta timestamps, a torch
+DataLoader, the policy's preprocessor, forward, backward and an Adam step, like ``lerobot-train``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+
+def _config(preset: str, inference_steps: int | None) -> Any:
+    from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
+    from lerobot_matt.policies.matt_diff.presets import policy_kwargs
+
+    kwargs = {**policy_kwargs(preset), "device": "cpu"}
+    if inference_steps is not None:
+        kwargs["num_inference_steps"] = inference_steps
+    return MattDiffConfig(**kwargs)
+
+
+def _synthetic_features(n_slots: int, map_size: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    from lerobot.configs import FeatureType, PolicyFeature
+    from lerobot.utils.constants import ACTION, OBS_STATE
+
+    from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
+
+    inputs = {
+        OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(3,)),
+        OBS_TARGETS: PolicyFeature(type=FeatureType.STATE, shape=(n_slots, 5)),
+        OBS_TARGET_MASK: PolicyFeature(type=FeatureType.STATE, shape=(n_slots,)),
+        OBS_EGO_MAP: PolicyFeature(type=FeatureType.STATE, shape=(4, map_size, map_size)),
+    }
+    return inputs, {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(2,))}
+
+
+def _frame(gen: torch.Generator, n_slots: int, map_size: int) -> dict[str, torch.Tensor]:
+    from lerobot.utils.constants import OBS_STATE
+
+    from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
+
+    targets = torch.rand(1, n_slots, 5, generator=gen) * 300
+    targets[..., 3] = 0.0  # keep the covariances positive definite
+    return {
+        OBS_STATE: torch.tensor([[200.0, 150.0, 0.4]]),
+        OBS_TARGETS: targets,
+        OBS_TARGET_MASK: (torch.rand(1, n_slots, generator=gen) > 0.5).float(),
+        OBS_EGO_MAP: (torch.rand(1, 4, map_size, map_size, generator=gen) > 0.7).float(),
+    }
+
+
+def parameter_counts(policy: Any) -> dict[str, int]:
+    model = policy.diffusion
+    enc = model.frame_encoder
+
+    def count(module: Any) -> int:
+        return sum(p.numel() for p in module.parameters()) if module is not None else 0
+
+    return {
+        "total": count(policy),
+        "map_encoder": count(enc.map_encoder),
+        "target_encoder": count(enc.target_encoder),
+        "fusion": count(enc.fuse) + count(enc.map_norm),
+        "unet": count(model.unet),
+    }
+
+
+def measure_inference(
+    preset: str, inference_steps: int | None, repeats: int, seed: int = 0
+) -> dict[str, Any]:
+    """Median ms per action chunk (batch 1) in two forms: ``predict_action_chunk`` on a full T_o window
+    (encodes T_o frames), and T_a ``select_action`` calls (encodes T_a new frames once each, one
+    sampling) which is what an episode pays per chunk."""
+    from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
+
+    cfg = _config(preset, inference_steps)
+    cfg.input_features, cfg.output_features = _synthetic_features(6, cfg.map_size)
+    torch.manual_seed(seed)
+    policy = MattDiffPolicy(cfg).eval()
+    gen = torch.Generator().manual_seed(seed)
+    frames = [_frame(gen, 6, cfg.map_size) for _ in range(cfg.n_action_steps)]
+    window = {k: torch.stack([frames[0][k]] * cfg.n_obs_steps, dim=1) for k in frames[0]}
+    with torch.inference_mode():
+        policy.predict_action_chunk(window)  # warm-up
+        chunk_ms, select_ms, encode_ms = [], [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            policy.predict_action_chunk(window)
+            chunk_ms.append(1000 * (time.perf_counter() - t0))
+            policy.reset()
+            policy.select_action(frames[0])  # fills the queues; the next T_a calls form one chunk
+            t0 = time.perf_counter()
+            for f in frames:
+                policy.select_action(f)
+            select_ms.append(1000 * (time.perf_counter() - t0))
+            t0 = time.perf_counter()
+            policy.diffusion.encode_frames(frames[0])
+            encode_ms.append(1000 * (time.perf_counter() - t0))
+    return {
+        "n_obs_steps": cfg.n_obs_steps,
+        "n_action_steps": cfg.n_action_steps,
+        "noise_scheduler_type": cfg.noise_scheduler_type,
+        "num_inference_steps": policy.diffusion.num_inference_steps,
+        "parameters": parameter_counts(policy),
+        "chunk_ms_predict_action_chunk": statistics.median(chunk_ms),
+        "chunk_ms_select_action": statistics.median(select_ms),
+        "encode_one_frame_ms": statistics.median(encode_ms),
+        "chunk_ms_runs": chunk_ms,
+        "select_action_chunk_ms_runs": select_ms,
+        "repeats": repeats,
+    }
+
+
+def measure_training(
+    preset: str,
+    root: Path,
+    repo_id: str,
+    batch_size: int,
+    num_workers: int,
+    steps: int,
+    repeats: int,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Median over ``repeats`` blocks of ``steps`` training steps: samples/s and data-wait share."""
+    from lerobot.datasets.factory import resolve_delta_timestamps
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+
+    cfg = _config(preset, None)
+    meta = LeRobotDatasetMetadata(repo_id, root=root)
+    torch.manual_seed(seed)
+    policy = make_policy(cfg, ds_meta=meta)
+    policy.train()
+    pre, _ = make_pre_post_processors(cfg, dataset_stats=meta.stats)
+    dataset = LeRobotDataset(repo_id, root=root, delta_timestamps=resolve_delta_timestamps(cfg, meta))
+    loader = torch.utils.data.DataLoader(
+        dataset,
+        batch_size=batch_size,
+        shuffle=True,
+        num_workers=num_workers,
+        drop_last=True,
+        persistent_workers=num_workers > 0,
+        generator=torch.Generator().manual_seed(seed),
+    )
+    batches = itertools.cycle(loader) if len(loader) > 0 else None
+    if batches is None:
+        raise ValueError(f"dataset at {root} has fewer than batch_size={batch_size} samples")
+    optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.optimizer_lr)
+
+    def step() -> tuple[float, float]:
+        t0 = time.perf_counter()
+        batch = next(batches)
+        t1 = time.perf_counter()
+        loss, _ = policy.forward(pre(batch))
+        loss.backward()
+        optimizer.step()
+        optimizer.zero_grad()
+        return t1 - t0, time.perf_counter() - t0
+
+    for _ in range(2):  # warm-up: worker start, first allocations
+        step()
+    rates, shares, step_ms = [], [], []
+    for _ in range(repeats):
+        timings = [step() for _ in range(steps)]
+        wait = sum(w for w, _ in timings)
+        total = sum(t for _, t in timings)
+        rates.append(batch_size * steps / total)
+        shares.append(wait / total)
+        step_ms.append(1000 * total / steps)
+    return {
+        "dataset_frames": meta.total_frames,
+        "batch_size": batch_size,
+        "num_workers": num_workers,
+        "steps_per_block": steps,
+        "repeats": repeats,
+        "samples_per_s": statistics.median(rates),
+        "data_wait_share": statistics.median(shares),
+        "step_ms": statistics.median(step_ms),
+        "samples_per_s_runs": rates,
+        "data_wait_share_runs": shares,
+    }
+
+
+def _run(args: argparse.Namespace) -> int:
+    import lerobot_matt  # noqa: F401  (registers matt_diff; applies the dataset loader patch)
+
+    torch.set_num_threads(args.threads)
+    result: dict[str, Any] = {"preset": args.preset, "threads": args.threads}
+    result["inference"] = measure_inference(args.preset, args.inference_steps, args.repeats)
+    if args.root is not None:
+        result["training"] = measure_training(
+            args.preset,
+            Path(args.root),
+            args.repo_id,
+            args.batch_size,
+            args.num_workers,
+            args.train_steps,
+            args.repeats,
+        )
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    inf = result["inference"]
+    print(
+        f"matt_diff/{args.preset}: {inf['parameters']['total'] / 1e6:.2f} M parameters; "
+        f"{inf['noise_scheduler_type']} x{inf['num_inference_steps']}: "
+        f"{inf['chunk_ms_select_action']:.1f} ms per chunk of {inf['n_action_steps']} actions via select_action, "
+        f"{inf['chunk_ms_predict_action_chunk']:.1f} ms via predict_action_chunk (median of {args.repeats})"
+    )
+    if "training" in result:
+        tr = result["training"]
+        print(
+            f"training: {tr['samples_per_s']:.1f} samples/s (batch {tr['batch_size']}, "
+            f"{tr['num_workers']} workers), {100 * tr['data_wait_share']:.1f} % of each step waiting for data"
+        )
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = subparsers.add_parser("policy", help="MATT-Diff parameters, CPU ms per chunk, training samples/s")
+    p.add_argument("--preset", choices=("cpu", "paper"), default="cpu")
+    p.add_argument("--inference-steps", type=int, default=None, help="override num_inference_steps")
+    p.add_argument("--repeats", type=int, default=5, help="runs; every figure is the median")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (the target is for 1)")
+    p.add_argument("--root", default=None, help="a built dataset; without it training is not measured")
+    p.add_argument("--repo-id", default="local/matt_diff_perf", help="repo_id of the dataset at --root")
+    p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--num-workers", type=int, default=2)
+    p.add_argument("--train-steps", type=int, default=10, help="training steps per timed block")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run)

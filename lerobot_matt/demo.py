@@ -1,0 +1,95 @@
+"""``make demo``: one random-action episode of the tracking env on a procedural map.
+
+Writes a rendered PNG of the last frame and a short JSON metrics summary under ``outputs/demo/`` and
+prints where they are.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DEFAULT_OUT = Path("outputs/demo")
+
+
+def run_demo(out_dir: Path = DEFAULT_OUT, seed: int = 0, steps: int = 300) -> dict[str, Any]:
+    """Roll out uniformly random actions for one episode (``block`` collisions so it runs ``steps``
+    steps) and save ``env_demo.png`` and ``env_demo_metrics.json``. Returns the summary."""
+    import gymnasium as gym
+    from PIL import Image
+
+    import lerobot_matt  # noqa: F401  (registers the env id)
+
+    env = gym.make(
+        "lerobot_matt/Tracking-v0",
+        map="procedural",
+        render_mode="rgb_array",
+        collision_mode="block",
+        max_episode_steps=steps,
+    )
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    total_reward, rmse, nll, ent = 0.0, [], [], []
+    n_steps = 0
+    while True:
+        _, reward, terminated, truncated, info = env.step(rng.uniform(-10, 10, size=2).astype(np.float32))
+        n_steps += 1
+        total_reward += float(reward)
+        m = info["metrics"]
+        rmse.append(m["rmse"])
+        nll.append(m["nll"])
+        ent.append(m["entropy"])
+        if terminated or truncated:
+            break
+    frame = env.render()
+    state = env.unwrapped.world_state  # type: ignore[attr-defined]
+    occ = env.unwrapped.occupancy  # type: ignore[attr-defined]
+    env.close()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    png = out_dir / "env_demo.png"
+    Image.fromarray(np.asarray(frame)).save(png)
+    finite_rmse = [r for r in rmse if math.isfinite(r)]
+    summary: dict[str, Any] = {
+        "seed": seed,
+        "map_size_wh": [occ.width, occ.height],
+        "steps": n_steps,
+        "n_targets": state.n_targets,
+        "targets_ever_detected": int(state.ever_detected.sum()),
+        "explored_fraction": info["explored_fraction"],
+        "return": total_reward,
+        "mean_rmse_when_detected": float(np.mean(finite_rmse)) if finite_rmse else None,
+        "mean_nll": float(np.mean(nll)),
+        "mean_entropy": float(np.mean(ent)),
+        "render": str(png),
+    }
+    metrics_path = out_dir / "env_demo_metrics.json"
+    metrics_path.write_text(json.dumps(summary, indent=2))
+    summary["metrics"] = str(metrics_path)
+    return summary
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=int, default=300)
+    args = parser.parse_args(argv)
+    summary = run_demo(args.out, seed=args.seed, steps=args.steps)
+    print(f"rendered frame: {summary['render']}")
+    print(f"metrics summary: {summary['metrics']}")
+    print(
+        f"{summary['steps']} steps on a {summary['map_size_wh'][0]}x{summary['map_size_wh'][1]} px map, "
+        f"{summary['targets_ever_detected']}/{summary['n_targets']} targets detected, "
+        f"explored {100 * summary['explored_fraction']:.1f} %"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

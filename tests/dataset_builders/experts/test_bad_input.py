@@ -1,0 +1,80 @@
+"""Bad input: the expert still returns a valid action and logs a warning where it fell back."""
+
+import logging
+
+import numpy as np
+import pytest
+
+from lerobot_matt.dataset_builders.experts import ExpertParams, ExpertView, make_expert
+from lerobot_matt.dataset_builders.experts.navigator import Navigator
+
+NAV_LOGGER = "lerobot_matt.dataset_builders.experts.navigator"
+
+
+def _nav(make_grid, kind: str) -> Navigator:
+    nav = Navigator(make_grid(kind), ExpertParams(), momentum=0.5)
+    nav.reset(np.random.default_rng(0))
+    return nav
+
+
+def _valid_action(a: np.ndarray) -> None:
+    assert a.shape == (2,) and np.isfinite(a).all() and np.abs(a).max() <= 10.0
+
+
+@pytest.mark.parametrize(
+    ("kind", "goal", "warning"),
+    [
+        ("rooms", (120.0, 20.0), "goal-snapped"),  # goal inside the wall
+        ("rooms", (-50.0, 900.0), "goal-off-map"),
+        ("rooms", (np.nan, 10.0), "goal-off-map"),
+        ("split", (200.0, 80.0), "unreachable-goal"),  # disconnected region
+    ],
+)
+def test_bad_goals_fall_back(make_grid, caplog, kind: str, goal: tuple, warning: str) -> None:
+    nav = _nav(make_grid, kind)
+    with caplog.at_level(logging.WARNING, logger=NAV_LOGGER):
+        a, status = nav.step(np.array([40.0, 80.0]), np.zeros(2), np.array(goal))
+    _valid_action(a)
+    assert not status.failed
+    assert any(warning in r.getMessage() for r in caplog.records)
+    assert nav.path_goal is not None and nav.grid.is_valid(nav.level, nav.path_goal)
+
+
+@pytest.mark.parametrize(
+    ("start", "warning"),
+    [
+        ((12.0, 80.0), "start-relaxed"),  # closer to the wall than the safety margin
+        ((120.0, 20.0), "start-invalid"),  # inside the wall
+        ((-30.0, 80.0), "start-off-map"),
+    ],
+)
+def test_bad_starts_fall_back(make_grid, caplog, start: tuple, warning: str) -> None:
+    nav = _nav(make_grid, "rooms")
+    with caplog.at_level(logging.WARNING, logger=NAV_LOGGER):
+        a, _ = nav.step(np.array(start), np.zeros(2), np.array([200.0, 80.0]))
+    _valid_action(a)
+    assert any(warning in r.getMessage() for r in caplog.records)
+
+
+def test_narrow_gap_spawn_crosses_on_relaxed_margin(make_env, caplog) -> None:
+    """Agent spawned in a corridor narrower than the safety margin: it gets out without collisions."""
+    env = make_env("gap")
+    env.reset(seed=0)
+    ws = env.unwrapped.world_state
+    from lerobot_matt.envs.world import reset_world
+
+    env.unwrapped.world_state = ws = reset_world(
+        env.occupancy, env.params, 0, robot_xy=(120.0, 80.0), robot_th=0.0
+    )
+    expert = make_expert("frontier")
+    expert.reset(env.occupancy, env.params, np.random.default_rng(0))
+    collisions = 0
+    with caplog.at_level(logging.WARNING, logger=NAV_LOGGER):
+        for _ in range(60):
+            a = expert.act(ExpertView.from_world_state(ws))
+            _valid_action(a)
+            _, _, _, _, info = env.step(a)
+            collisions += info["collided"]
+    assert collisions == 0
+    assert any("relaxed" in r.getMessage() for r in caplog.records)
+    assert np.hypot(ws.pose[0] - 120.0, ws.pose[1] - 80.0) > 15.0  # it moved out of the gap

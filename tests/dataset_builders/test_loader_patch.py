@@ -1,0 +1,76 @@
+from collections.abc import Callable
+
+import pytest
+import torch
+from lerobot.datasets.dataset_reader import DatasetReader
+from lerobot.utils.constants import ACTION
+
+import lerobot_matt  # noqa: F401  (importing the plugin must activate the patch)
+from lerobot_matt.dataset_builders import loader_patch
+from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.dataset_builders.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
+from lerobot_matt.dataset_builders.sampling import training_delta_timestamps
+
+from .conftest import load
+
+
+
+def test_training_deltas_match_the_diffusion_config() -> None:
+    from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+
+    cfg = DiffusionConfig(n_obs_steps=6, horizon=16, n_action_steps=4)
+    deltas = training_delta_timestamps()
+    assert deltas[ACTION] == [i / 10 for i in cfg.action_delta_indices]
+    assert deltas[OBS_EGO_MAP] == [i / 10 for i in cfg.observation_delta_indices]
+    assert set(deltas) == {"observation.state", OBS_TARGETS, OBS_TARGET_MASK, OBS_EGO_MAP, ACTION}
+
+
+def _items(root, indices, **kwargs) -> list[dict]:
+    ds = load(root, delta_timestamps=training_delta_timestamps(), **kwargs)
+    return [ds[i] for i in indices]
+
+
+def _assert_identical(a: dict, b: dict) -> None:
+    assert list(a) == list(b)
+    for key in a:
+        if isinstance(a[key], torch.Tensor):
+            assert a[key].dtype == b[key].dtype and a[key].shape == b[key].shape, key
+            assert torch.equal(a[key], b[key]), key
+        else:
+            assert a[key] == b[key], key
+
+
+def test_patch_is_active_after_importing_the_plugin() -> None:
+    assert loader_patch.is_active()
+    assert DatasetReader._query_hf_dataset is loader_patch.fast_query_hf_dataset
+
+
+@pytest.mark.parametrize("episodes", [None, [1, 3]])
+def test_patched_samples_are_bit_identical_to_lerobot(built: Callable[..., BuildConfig], episodes) -> None:
+    config = built(episodes=4, max_steps=20)
+    n = 40 if episodes else 80
+    indices = [0, 1, 5, 19, 20, 21, 39, n - 1]  # episode starts/ends exercise the padding and clamping
+    try:
+        loader_patch.remove()
+        expected = _items(config.root, indices, episodes=episodes)
+    finally:
+        loader_patch.apply()
+    got = _items(config.root, indices, episodes=episodes)
+    for a, b in zip(expected, got, strict=True):
+        _assert_identical(a, b)
+    assert got[0][OBS_EGO_MAP].shape == (6, 4, 128, 128)
+    assert got[0][f"{OBS_EGO_MAP}_is_pad"].tolist() == [True] * 5 + [False]
+    assert got[0][ACTION].shape == (16, 2)
+
+
+def test_samples_without_delta_timestamps_are_unchanged(built: Callable[..., BuildConfig]) -> None:
+    config = built(episodes=2, max_steps=5)
+    try:
+        loader_patch.remove()
+        ds = load(config.root)
+        expected = [ds[i] for i in range(len(ds))]
+    finally:
+        loader_patch.apply()
+    ds = load(config.root)
+    for i, item in enumerate(expected):
+        _assert_identical(item, ds[i])

@@ -1,0 +1,97 @@
+"""The evaluator end to end on a tiny procedural map: stationary + frontier, 2 short episodes."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from lerobot_matt.evaluation.config import EvaluateConfig, parse_methods
+from lerobot_matt.evaluation.runner import evaluate, plan_tasks, snapshot_steps
+
+
+def _config(map_path: Path, out: Path, workers: int = 1) -> EvaluateConfig:
+    return EvaluateConfig(
+        map_spec=str(map_path),
+        methods=parse_methods("stationary,frontier,never_detect"),
+        seeds=(3, 4),
+        protocol="reference",
+        max_steps=40,
+        workers=workers,
+        out_dir=out,
+        n_snapshots=2,
+        progress=False,
+    )
+
+
+def test_snapshot_steps_and_task_plan(tmp_path: Path) -> None:
+    assert snapshot_steps(1000, 4) == (250, 500, 750, 1000)
+    cfg = _config(tmp_path / "m.png", tmp_path)
+    tasks = plan_tasks(cfg)
+    assert [(t.spec.kind, t.seed) for t in tasks[:3]] == [
+        ("stationary", 3),
+        ("frontier", 3),
+        ("never_detect", 3),
+    ]
+    assert all(bool(t.snapshot_steps) == (t.episode == 0) for t in tasks)
+
+
+def _check_outputs(out: Path) -> dict[str, object]:
+    for name in ("results.md", "results.csv", "episodes.csv", "results.json"):
+        assert (out / name).is_file(), name
+    for name in ("nll_over_time.png", "trajectories.png"):
+        with Image.open(out / name) as img:
+            assert img.format == "PNG" and img.size[0] > 300
+    payload = json.loads((out / "results.json").read_text())
+    return payload
+
+
+def test_evaluate_tiny_map_end_to_end(make_tiny_map: Callable[[int], Path], tmp_path: Path) -> None:
+    out = evaluate(_config(make_tiny_map(1), tmp_path / "eval"))
+    payload = _check_outputs(tmp_path / "eval")
+    by_method = {s.method: s for s in out.summaries}
+    assert list(by_method) == ["stationary", "frontier", "never_detect"]
+    for s in out.summaries:
+        assert s.n_episodes == 2 and s.seeds == (3, 4)
+    # Same episodes for every method: the same targets, hence the same N in the reference table.
+    assert len({s.reference_table["rmse"].n for s in out.summaries}) == 1
+    assert by_method["stationary"].behaviour["path_length"].mean == 0.0
+    assert by_method["frontier"].behaviour["path_length"].mean > 50.0
+    assert (
+        by_method["frontier"].behaviour["explored_fraction"].mean
+        > by_method["stationary"].behaviour["explored_fraction"].mean
+    )
+    never = by_method["never_detect"]
+    assert never.behaviour["detected_fraction"].mean == 0.0 and never.targets_ever_detected == 0
+    # The prior-only row has a constant per-target entropy: the Kalman prior is the same for every target.
+    assert never.reference_table["entropy"].std == pytest.approx(0.0, abs=1e-9)
+    episodes = [r for r in out.episodes if r.episode == 0]
+    assert all(len(r.snapshots) == 2 for r in episodes)
+    assert all(r.nll_paper.shape == (41,) for r in out.episodes)
+    methods = payload["methods"]
+    assert isinstance(methods, list) and methods[0]["n_episodes"] == 2
+    md = (tmp_path / "eval" / "results.md").read_text()
+    assert "| frontier |" in md and "never_detect" in md
+
+
+@pytest.mark.slow
+def test_parallel_workers_give_identical_results(
+    make_tiny_map: Callable[[int], Path], tmp_path: Path
+) -> None:
+    map_path = make_tiny_map(2)
+    serial = evaluate(_config(map_path, tmp_path / "serial", workers=1))
+    parallel = evaluate(_config(map_path, tmp_path / "parallel", workers=2))
+    _check_outputs(tmp_path / "parallel")
+    key = sorted
+    for a, b in zip(
+        key(serial.episodes, key=lambda r: (r.method, r.episode)),
+        key(parallel.episodes, key=lambda r: (r.method, r.episode)),
+        strict=True,
+    ):
+        assert (a.method, a.seed) == (b.method, b.seed)
+        np.testing.assert_array_equal(a.nll_paper, b.nll_paper)
+        np.testing.assert_array_equal(a.pose, b.pose)
