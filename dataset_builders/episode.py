@@ -1,8 +1,11 @@
 """``EpisodeRecord``: one finished episode as stacked feature arrays, made in a worker process.
 
-The worker also computes LeRobot's per-episode statistics of the user features (the same
-``compute_episode_stats`` call ``save_episode`` would make), so the single writer process does not
-spend its time on the ego map's quantile histograms (see ``fast_write.py``).
+The worker also computes the per-episode statistics of the user features, so the single writer
+process does not spend its time on them (``fast_write.py``): LeRobot's own ``compute_episode_stats``
+for every key except the ego map. For the ego map LeRobot would pool 65,536 values per frame over the
+last axis into 128 meaningless "per-column" statistics at 3-4 ms per frame; we store exact per-channel
+statistics instead, shape (4, 1, 1) like LeRobot's image statistics and in the decoded [0, 1] units,
+from one 256-bin histogram per channel (0.1 ms per frame). This deliberately differs from LeRobot.
 """
 
 from __future__ import annotations
@@ -11,8 +14,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from lerobot.datasets.compute_stats import compute_episode_stats
+from lerobot.datasets.compute_stats import DEFAULT_QUANTILES, compute_episode_stats
 
+from lerobot_matt.dataset_builders.features import EGO_LEVELS, OBS_EGO_MAP, decode_ego_map_np
 from lerobot_matt.dataset_builders.plan import EpisodeSpec
 
 
@@ -65,5 +69,37 @@ def with_stats(record: EpisodeRecord, features: dict[str, dict[str, Any]]) -> Ep
         values = record.frames[key]
         # save_episode reshapes (1,) features to (T,) before computing their stats.
         data[key] = values.reshape(values.shape[0]) if tuple(ft["shape"]) == (1,) else values
-    record.stats = compute_episode_stats(data, features)
+    ego = data.pop(OBS_EGO_MAP, None)
+    stats = compute_episode_stats(data, {k: v for k, v in features.items() if k in data})
+    if ego is not None:
+        stats[OBS_EGO_MAP] = ego_map_stats(ego)
+    # LeRobot's key order (the feature order) fixes the column order of meta/episodes.
+    record.stats = {key: stats[key] for key in features if key in stats}
     return record
+
+
+def ego_map_stats(codes: np.ndarray) -> dict[str, np.ndarray]:
+    """Exact per-channel statistics of uint8 ego-map codes (T, C, H, W), in decoded units (codes / 255)."""
+    n_frames, n_channels = codes.shape[:2]
+    levels = decode_ego_map_np(np.arange(EGO_LEVELS + 1)).astype(
+        np.float64
+    )  # the float32 values the policy sees
+    hist = np.stack(
+        [np.bincount(codes[:, c].reshape(-1), minlength=EGO_LEVELS + 1) for c in range(n_channels)]
+    )
+    total = hist.sum(axis=1, keepdims=True).astype(np.float64)
+    mean = (hist * levels).sum(axis=1) / total[:, 0]
+    var = (hist * (levels[None, :] - mean[:, None]) ** 2).sum(axis=1) / total[:, 0]
+    cdf = np.cumsum(hist, axis=1) / total
+    present = hist > 0
+    out = {
+        "min": levels[present.argmax(axis=1)],
+        "max": levels[EGO_LEVELS - present[:, ::-1].argmax(axis=1)],
+        "mean": mean,
+        "std": np.sqrt(var),
+    }
+    quantiles = {f"q{int(q * 100):02d}": levels[(cdf >= q).argmax(axis=1)] for q in DEFAULT_QUANTILES}
+    shaped = {key: value.reshape(n_channels, 1, 1) for key, value in out.items()}
+    shaped["count"] = np.array([n_frames])  # LeRobot's key order: min, max, mean, std, count, q..
+    shaped.update({key: value.reshape(n_channels, 1, 1) for key, value in quantiles.items()})
+    return shaped

@@ -2,16 +2,16 @@
 
 Measured on a 200-frame episode (docs/dataset.md): 1.3 s in ``save_episode``, of which ``embed_images``
 (a per-row ``datasets.map`` that is a no-op without image features) took 0.53 s, the episode statistics
-0.35 s (quantile histograms of the 65,536-wide ego map) and the ``datasets`` fingerprint (hashing the
-whole in-memory episode table) 0.2 s. Inside :func:`fast_save_episode` only:
+0.35 s and the ``datasets`` fingerprint (hashing the whole in-memory episode table) 0.2 s. Inside
+:func:`fast_save_episode` only:
 
 * ``embed_images`` is skipped when the dataset has no image/video feature (it would change nothing);
-* the statistics of the user features come from the worker (``episode.with_stats`` runs LeRobot's own
-  ``compute_episode_stats`` on the same arrays); LeRobot still computes the bookkeeping columns
-  (index, timestamp, ...) itself;
+* the statistics of the user features come from the worker (``episode.with_stats``); LeRobot still
+  computes the bookkeeping columns (index, timestamp, ...) itself;
 * the in-memory episode table gets a random fingerprint (what ``datasets`` does with caching off).
 
-What lands on disk is identical to an unpatched ``save_episode`` (tests/dataset_builders/test_fast_write.py).
+Data files are identical to an unpatched ``save_episode``; the statistics too, except the ego map's,
+which are per channel by design (tests/dataset_builders/test_fast_write.py).
 """
 
 from __future__ import annotations

@@ -157,6 +157,9 @@ class MattTrackingEnvConfig(EnvConfig):
 
         def make_one() -> gym.Env:
             env = gym.make(gym_id, disable_env_checker=checker, **kwargs)
+            # gym.make consumes max_episode_steps for its TimeLimit (what LeRobot's rollout reads); the env
+            # has its own limit of the same name, kept equal so an episode_length > 1000 is honoured.
+            env.unwrapped.max_episode_steps = kwargs["max_episode_steps"]  # type: ignore[attr-defined]
             return FreezeAfterEpisodeEnd(_FixedSizeRender(_ConsumeRolloutOption(env), size))
 
         fns = [make_one for _ in range(n_envs)]

@@ -287,11 +287,17 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         s = self.world_state
         k = s.n_slots
         exists = s.target_exists
-        pos = np.full((k, 2), np.nan)
+        # Absent slots are 0, not NaN, and an undefined RMSE is None: check_env compares two infos and
+        # NaN != NaN would fail its determinism check.
+        pos = np.zeros((k, 2))
         pos[: s.n_targets] = s.target_pos
-        metrics = step_metrics(pos, exists, s.mu, s.cov, s.detected, self.params.kalman.sigma_bar_px)
+        metrics = dataclasses.asdict(
+            step_metrics(pos, exists, s.mu, s.cov, s.detected, self.params.kalman.sigma_bar_px)
+        )
+        if not math.isfinite(metrics["rmse"]):
+            metrics["rmse"] = None
         return {
-            "metrics": dataclasses.asdict(metrics),
+            "metrics": metrics,
             "step": s.step,
             "detected_now": s.detected_now.copy(),
             "detected": s.detected.copy(),

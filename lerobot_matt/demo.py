@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -42,7 +41,8 @@ def run_demo(out_dir: Path = DEFAULT_OUT, seed: int = 0, steps: int = 300) -> di
         n_steps += 1
         total_reward += float(reward)
         m = info["metrics"]
-        rmse.append(m["rmse"])
+        if m["rmse"] is not None:
+            rmse.append(m["rmse"])
         nll.append(m["nll"])
         ent.append(m["entropy"])
         if terminated or truncated:
@@ -54,7 +54,7 @@ def run_demo(out_dir: Path = DEFAULT_OUT, seed: int = 0, steps: int = 300) -> di
     out_dir.mkdir(parents=True, exist_ok=True)
     png = out_dir / "env_demo.png"
     Image.fromarray(np.asarray(frame)).save(png)
-    finite_rmse = [r for r in rmse if math.isfinite(r)]
+    finite_rmse = rmse
     summary: dict[str, Any] = {
         "seed": seed,
         "map_size_wh": [occ.width, occ.height],

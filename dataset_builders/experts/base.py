@@ -48,6 +48,7 @@ class Expert(ABC):
         self.tracker: Tracker | None = None
         self.mode = EXPLORE
         self.decision_s = 0.0
+        self.decision_cpu_s = 0.0  # CPU time of this thread: robust to a loaded machine
         self.n_decisions = 0
         self.mode_counts: dict[str, int] = {EXPLORE: 0, TRACK: 0}
         self._rng = np.random.default_rng(0)
@@ -69,10 +70,12 @@ class Expert(ABC):
         self.nav.reset(rng)
         for planner in self.nav._planners.values():
             planner.stats.query_ms.clear()
+            planner.stats.query_cpu_ms.clear()
         self.explorer.reset(rng)
         self.tracker.reset()
         self.mode = EXPLORE
         self.decision_s = 0.0
+        self.decision_cpu_s = 0.0
         self.n_decisions = 0
         self.mode_counts = {EXPLORE: 0, TRACK: 0}
         self._reset_mode()
@@ -84,12 +87,13 @@ class Expert(ABC):
         """The (dx, dy) action, float32, each axis within the follower's ``max_step``."""
         if self.nav is None:
             raise RuntimeError("call reset(occupancy, world_params, rng) before act()")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         action = self._act(view)
         action = np.clip(
             np.nan_to_num(action, nan=0.0), -self.params.follower.max_step, self.params.follower.max_step
         )
         self.decision_s += time.perf_counter() - t0
+        self.decision_cpu_s += time.thread_time() - c0
         self.n_decisions += 1
         self.mode_counts[self.mode] += 1
         return action.astype(np.float32)
@@ -113,3 +117,7 @@ class Expert(ABC):
     @property
     def rrt_query_ms(self) -> list[float]:
         return self.nav.rrt_query_ms if self.nav is not None else []
+
+    @property
+    def rrt_query_cpu_ms(self) -> list[float]:
+        return self.nav.rrt_query_cpu_ms if self.nav is not None else []

@@ -52,9 +52,13 @@ class EpisodeStats:
     mean_sum_logdet: float
     track_fraction: float
     decision_ms: float
+    decision_cpu_ms: float
     env_ms: float
+    env_cpu_ms: float
     episode_s: float
+    episode_cpu_s: float
     rrt_ms: list[float] = field(default_factory=list)
+    rrt_cpu_ms: list[float] = field(default_factory=list)
     fallbacks: int = 0
 
 

@@ -62,6 +62,8 @@ class Navigator:
         self.n_replans = 0
         self.n_straight = 0
         self.n_fallbacks = 0
+        self._calls = 0
+        self._failed: tuple[np.ndarray, int] | None = None
 
     def reset(self, rng: np.random.Generator) -> None:
         self._rng = rng
@@ -70,6 +72,8 @@ class Navigator:
         self.follower.path = None
         self._warned = set()
         self.n_replans = self.n_straight = self.n_fallbacks = 0
+        self._calls = 0
+        self._failed = None
 
     def planner(self, level: int) -> RrtStarPlanner:
         if level not in self._planners:
@@ -80,6 +84,10 @@ class Navigator:
     @property
     def rrt_query_ms(self) -> list[float]:
         return [ms for p in self._planners.values() for ms in p.stats.query_ms]
+
+    @property
+    def rrt_query_cpu_ms(self) -> list[float]:
+        return [ms for p in self._planners.values() for ms in p.stats.query_cpu_ms]
 
     def warn(self, kind: str, message: str, *args: object) -> None:
         self.n_fallbacks += 1
@@ -161,9 +169,15 @@ class Navigator:
                 "start-off-map", "agent position %s outside the map; braking", np.round(pos, 1).tolist()
             )
             return self.follower.safe(g.clip_to_map(pos), velocity, np.zeros(2)), status
+        self._calls += 1
         if self._need_replan(pos, goal):
+            if self._recently_failed(goal):
+                # Do not re-run a failed RRT* query every step; the caller picks another goal meanwhile.
+                status.failed = True
+                return self.follower.escape(pos, velocity), status
             status.replanned = True
             if not self._replan(pos, goal):
+                self._failed = (goal.copy(), self._calls)
                 status.failed = True
                 return self.follower.escape(pos, velocity), status
         action, finished = self.follower.act(pos, velocity)
@@ -171,6 +185,13 @@ class Navigator:
             status.arrived = True
             self.follower.path = None
         return action, status
+
+    def _recently_failed(self, goal: np.ndarray) -> bool:
+        if self._failed is None:
+            return False
+        g, at = self._failed
+        near = float(np.hypot(*(goal - g))) <= self.params.navigator.goal_moved_px
+        return near and self._calls - at <= self.params.navigator.failed_goal_cooldown
 
     def _need_replan(self, pos: np.ndarray, goal: np.ndarray) -> bool:
         np_ = self.params.navigator

@@ -54,18 +54,19 @@ def reachable_region(free: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 def run_episode(expert: Expert, env: Any, seed: int, steps: int, map_name: str = "") -> EpisodeStats:
     """One episode of ``steps`` steps; the expert's Generator is seeded with ``seed`` as well."""
-    t_start = time.perf_counter()
+    t_start, c_start = time.perf_counter(), time.thread_time()
     env.reset(seed=seed)
     u = env.unwrapped
     expert.reset(u.occupancy, u.params, np.random.default_rng(seed))
     ws = u.world_state
     rec = EpisodeRecorder(reachable_region(u.occupancy.free, ws.pose[:2]))
-    env_s = 0.0
+    env_s = env_cpu_s = 0.0
     for _ in range(steps):
         action = expert.act(ExpertView.from_world_state(u.world_state))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         _, _, terminated, truncated, info = env.step(action)
         env_s += time.perf_counter() - t0
+        env_cpu_s += time.thread_time() - c0
         rec.record(u.world_state, expert.mode, bool(info["collided"]))
         if terminated or truncated:
             break
@@ -88,8 +89,12 @@ def run_episode(expert: Expert, env: Any, seed: int, steps: int, map_name: str =
         mean_sum_logdet=float(np.mean(rec.sum_logdet)) if rec.sum_logdet else 0.0,
         track_fraction=float(np.mean([m == "track" for m in rec.modes])) if rec.modes else 0.0,
         decision_ms=1e3 * expert.decision_s / max(expert.n_decisions, 1),
+        decision_cpu_ms=1e3 * expert.decision_cpu_s / max(expert.n_decisions, 1),
         env_ms=1e3 * env_s / max(n_steps, 1),
+        env_cpu_ms=1e3 * env_cpu_s / max(n_steps, 1),
         episode_s=time.perf_counter() - t_start,
+        episode_cpu_s=time.thread_time() - c_start,
         rrt_ms=list(expert.rrt_query_ms),
+        rrt_cpu_ms=list(expert.rrt_query_cpu_ms),
         fallbacks=expert.nav.n_fallbacks if expert.nav is not None else 0,
     )

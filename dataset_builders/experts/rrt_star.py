@@ -26,6 +26,7 @@ class RrtStats:
     """Per-query wall times [ms] and outcome counters."""
 
     query_ms: list[float] = field(default_factory=list)
+    query_cpu_ms: list[float] = field(default_factory=list)
     solved: int = 0
     failed: int = 0
     retried: int = 0
@@ -89,12 +90,13 @@ class RrtStarPlanner:
 
     def plan(self, start: np.ndarray, goal: np.ndarray, seed: int) -> np.ndarray | None:
         """Path (N, 2) in coarse coordinates from ``start`` to ``goal`` (both valid), or None."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         path = self._solve(start, goal, seed, self.params.max_iterations)
         if path is None:
             self.stats.retried += 1
             path = self._solve(start, goal, seed + 1, self.params.retry_iterations)
         self.stats.query_ms.append(1e3 * (time.perf_counter() - t0))
+        self.stats.query_cpu_ms.append(1e3 * (time.thread_time() - c0))
         if path is None:
             self.stats.failed += 1
         else:

@@ -78,10 +78,10 @@ def build_ego_map(
     np.greater(free, known, out=planes[1], casting="unsafe")
     np.logical_and(np.take(state.fov_padded.reshape(-1), idx), free, out=planes[3], casting="unsafe")
     scale = visit_scale(state.visit_hist, params.visit_percentile)
-    v = np.take(state.visits_padded.reshape(-1), idx).astype(np.float32)
+    # Quantised in float64 so the level k = floor(255 * visits / scale) does not depend on float32 rounding.
+    v = np.take(state.visits_padded.reshape(-1), idx) * (255.0 / scale)
     v *= free
-    v *= np.float32(255.0 / scale)
-    np.minimum(v, _QUANT, out=v)
+    np.minimum(v, 255.0, out=v)
     np.floor(v, out=v)
-    np.divide(v, _QUANT, out=planes[2])
+    np.divide(v.astype(np.float32), _QUANT, out=planes[2])
     return out

@@ -44,7 +44,7 @@ class DqnConfig:
     learning_rate: float = 1e-4
     buffer_size: int = 20_000
     learning_starts: int = 1_000
-    batch_size: int = 64
+    batch_size: int = 32
     gamma: float = 0.99
     train_freq: int = 4
     gradient_steps: int = 1

@@ -35,14 +35,15 @@ class TrackingFeaturesExtractor(BaseFeaturesExtractor):
         ego_space = observation_space.spaces["ego_map"]
         assert ego_space.shape is not None
         channels = ego_space.shape[0]
+        # A stride-4 patchify conv first (NatureCNN-like): at 4 px per pooled cell each output sees 16 px of
+        # world. Measured on one CPU thread, batch 64, 64 x 64 input: forward + backward ~28 ms, against
+        # ~200 ms for a stride-2 5x5 first layer, which made gradient steps 95 % of the training time.
         self.cnn = nn.Sequential(
-            nn.Conv2d(channels, 32, kernel_size=5, stride=2, padding=2),
+            nn.Conv2d(channels, 16, kernel_size=4, stride=4),
+            nn.ReLU(),
+            nn.Conv2d(16, 32, kernel_size=3, stride=2, padding=1),
             nn.ReLU(),
             nn.Conv2d(32, 64, kernel_size=3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(64, 64, kernel_size=3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(64, 64, kernel_size=3, stride=2, padding=1),
             nn.ReLU(),
             nn.Flatten(),
         )

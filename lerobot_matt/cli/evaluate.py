@@ -13,7 +13,7 @@ if TYPE_CHECKING:
 
 EXAMPLE = (
     "lerobot-matt evaluate --map ../shared/maps/evaluation_map.png --episodes 20 --seeds 57-76 "
-    "--methods matt_diff=CKPT,bc=CKPT,dqn=ZIP,frontier,uncertainty,time,stationary,never_detect "
+    "--methods matt_diff=CKPT,bc=CKPT,dqn=DQN_DIR,frontier,uncertainty,time,stationary,never_detect "
     "--protocol reference --max-steps 1000 --workers 2 --out outputs/eval"
 )
 
@@ -22,11 +22,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     from lerobot_matt.evaluation.methods import method_kinds
 
     kinds = method_kinds()
-    listing = "; ".join(f"{k.name}{'=CKPT' if k.needs_checkpoint else ''}" for k in kinds.values())
+    listing = "\n".join(
+        f"  {k.name + ('=CKPT' if k.needs_checkpoint else ''):<22} {k.description}" for k in kinds.values()
+    )
     parser = subparsers.add_parser(
         "evaluate",
         help="evaluate methods on the same episodes (paper Table, behaviour metrics, figures)",
-        description=f"{__doc__}\n\nmethods: {listing}\n\nexample: {EXAMPLE}",
+        description=f"{__doc__}\n\nmethods:\n{listing}\n\nexample: {EXAMPLE}",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--map", required=True, help="map: .png / .json path or procedural[:SEED]")

@@ -54,6 +54,7 @@ def summarise(stats: list[Any]) -> dict[str, Any]:
     """Aggregate the ``EpisodeStats`` of one expert."""
     vis = [v for s in stats for v in s.visible_80]
     rrt = [q for s in stats for q in s.rrt_ms]
+    rrt_cpu = [q for s in stats for q in s.rrt_cpu_ms]
     curves = np.array([s.coverage_curve for s in stats if s.coverage_curve], dtype=float) if stats else None
     return {
         "episodes": len(stats),
@@ -71,12 +72,17 @@ def summarise(stats: list[Any]) -> dict[str, Any]:
         "track_fraction": float(np.mean([s.track_fraction for s in stats])),
         "decision_ms_median": float(np.median([s.decision_ms for s in stats])),
         "decision_ms_max": float(np.max([s.decision_ms for s in stats])),
+        "decision_cpu_ms_median": float(np.median([s.decision_cpu_ms for s in stats])),
         "env_ms_median": float(np.median([s.env_ms for s in stats])),
+        "env_cpu_ms_median": float(np.median([s.env_cpu_ms for s in stats])),
         "episode_s_median": float(np.median([s.episode_s for s in stats])),
+        "episode_cpu_s_median": float(np.median([s.episode_cpu_s for s in stats])),
         "rrt_queries": len(rrt),
         "rrt_ms_median": float(np.median(rrt)) if rrt else float("nan"),
         "rrt_ms_p95": float(np.percentile(rrt, 95)) if rrt else float("nan"),
         "rrt_ms_max": float(np.max(rrt)) if rrt else float("nan"),
+        "rrt_cpu_ms_median": float(np.median(rrt_cpu)) if rrt_cpu else float("nan"),
+        "rrt_cpu_ms_p95": float(np.percentile(rrt_cpu, 95)) if rrt_cpu else float("nan"),
         "fallbacks": int(sum(s.fallbacks for s in stats)),
     }
 
@@ -141,7 +147,8 @@ def run(args: argparse.Namespace) -> int:
             result["per_map"][m][n] = summarise(sel)
             if args.per_episode:
                 result["per_map"][m][n]["episodes_detail"] = [
-                    {k: v for k, v in dataclasses.asdict(s).items() if k != "rrt_ms"} for s in sel
+                    {k: v for k, v in dataclasses.asdict(s).items() if k not in ("rrt_ms", "rrt_cpu_ms")}
+                    for s in sel
                 ]
     for n in names:
         result["experts"][n] = summarise([s for s, j in zip(stats, jobs, strict=True) if j[1] == n])
@@ -153,9 +160,10 @@ def run(args: argparse.Namespace) -> int:
                 f"{name:12s} cov {s['coverage_mean']:.3f} (min {s['coverage_min']:.3f})  "
                 f"vis80 {s['visible_80_mean']:.3f}  redet20 {s['redetections_20']}  "
                 f"logdet {s['mean_sum_logdet']:.2f}  track {s['track_fraction']:.2f}  "
-                f"coll {s['collisions']}  dec {s['decision_ms_median']:.2f} ms  "
+                f"coll {s['collisions']}  dec {s['decision_ms_median']:.2f} ms "
+                f"(cpu {s['decision_cpu_ms_median']:.2f})  "
                 f"rrt med {s['rrt_ms_median']:.2f} p95 {s['rrt_ms_p95']:.2f} ms  "
-                f"episode {s['episode_s_median']:.2f} s"
+                f"episode {s['episode_s_median']:.2f} s (cpu {s['episode_cpu_s_median']:.2f})"
             )
     return 0
 

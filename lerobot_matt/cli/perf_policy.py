@@ -75,12 +75,23 @@ def parameter_counts(policy: Any) -> dict[str, int]:
     }
 
 
+def _timed(fn: Any) -> tuple[float, float]:
+    """(wall ms, this thread's CPU ms) of one call."""
+    w0, c0 = time.perf_counter(), time.thread_time()
+    fn()
+    return 1000 * (time.perf_counter() - w0), 1000 * (time.thread_time() - c0)
+
+
 def measure_inference(
     preset: str, inference_steps: int | None, repeats: int, seed: int = 0
 ) -> dict[str, Any]:
     """Median ms per action chunk (batch 1) in two forms: ``predict_action_chunk`` on a full T_o window
-    (encodes T_o frames), and T_a ``select_action`` calls (encodes T_a new frames once each, one
-    sampling) which is what an episode pays per chunk."""
+    (encodes T_o frames, one sampling), and T_a ``select_action`` calls (encodes T_a new frames once each,
+    one sampling), which is what an episode pays per chunk.
+
+    Both wall-clock and thread CPU time are reported: on a shared machine the wall time of anything
+    longer than a scheduler slice includes other processes' turns, the CPU time does not.
+    """
     from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
 
     cfg = _config(preset, inference_steps)
@@ -90,33 +101,38 @@ def measure_inference(
     gen = torch.Generator().manual_seed(seed)
     frames = [_frame(gen, 6, cfg.map_size) for _ in range(cfg.n_action_steps)]
     window = {k: torch.stack([frames[0][k]] * cfg.n_obs_steps, dim=1) for k in frames[0]}
+
+    def select_chunk() -> None:
+        for f in frames:
+            policy.select_action(f)
+
+    runs: dict[str, list[tuple[float, float]]] = {"chunk": [], "select": [], "encode": [], "sample": []}
+    cond = torch.zeros(1, cfg.n_obs_steps, cfg.cond_dim)
     with torch.inference_mode():
         policy.predict_action_chunk(window)  # warm-up
-        chunk_ms, select_ms, encode_ms = [], [], []
         for _ in range(repeats):
-            t0 = time.perf_counter()
-            policy.predict_action_chunk(window)
-            chunk_ms.append(1000 * (time.perf_counter() - t0))
+            runs["chunk"].append(_timed(lambda: policy.predict_action_chunk(window)))
             policy.reset()
-            policy.select_action(frames[0])  # fills the queues; the next T_a calls form one chunk
-            t0 = time.perf_counter()
-            for f in frames:
-                policy.select_action(f)
-            select_ms.append(1000 * (time.perf_counter() - t0))
-            t0 = time.perf_counter()
-            policy.diffusion.encode_frames(frames[0])
-            encode_ms.append(1000 * (time.perf_counter() - t0))
+            policy.select_action(frames[0])  # fills the queues; the next T_a calls form exactly one chunk
+            runs["select"].append(_timed(select_chunk))
+            runs["encode"].append(_timed(lambda: policy.diffusion.encode_frames(frames[0])))
+            runs["sample"].append(_timed(lambda: policy.diffusion.generate_actions_from_embeddings(cond)))
+
+    def med(name: str, i: int) -> float:
+        return statistics.median(r[i] for r in runs[name])
+
     return {
         "n_obs_steps": cfg.n_obs_steps,
         "n_action_steps": cfg.n_action_steps,
         "noise_scheduler_type": cfg.noise_scheduler_type,
         "num_inference_steps": policy.diffusion.num_inference_steps,
         "parameters": parameter_counts(policy),
-        "chunk_ms_predict_action_chunk": statistics.median(chunk_ms),
-        "chunk_ms_select_action": statistics.median(select_ms),
-        "encode_one_frame_ms": statistics.median(encode_ms),
-        "chunk_ms_runs": chunk_ms,
-        "select_action_chunk_ms_runs": select_ms,
+        "chunk_cpu_ms_select_action": med("select", 1),
+        "chunk_wall_ms_select_action": med("select", 0),
+        "chunk_cpu_ms_predict_action_chunk": med("chunk", 1),
+        "chunk_wall_ms_predict_action_chunk": med("chunk", 0),
+        "encode_one_frame_cpu_ms": med("encode", 1),
+        "sampling_cpu_ms": med("sample", 1),
         "repeats": repeats,
     }
 
@@ -213,9 +229,11 @@ def _run(args: argparse.Namespace) -> int:
     inf = result["inference"]
     print(
         f"matt_diff/{args.preset}: {inf['parameters']['total'] / 1e6:.2f} M parameters; "
-        f"{inf['noise_scheduler_type']} x{inf['num_inference_steps']}: "
-        f"{inf['chunk_ms_select_action']:.1f} ms per chunk of {inf['n_action_steps']} actions via select_action, "
-        f"{inf['chunk_ms_predict_action_chunk']:.1f} ms via predict_action_chunk (median of {args.repeats})"
+        f"{inf['noise_scheduler_type']} x{inf['num_inference_steps']}, "
+        f"chunk of {inf['n_action_steps']} actions: "
+        f"{inf['chunk_cpu_ms_select_action']:.1f} ms CPU ({inf['chunk_wall_ms_select_action']:.1f} ms wall) "
+        f"via select_action, {inf['chunk_cpu_ms_predict_action_chunk']:.1f} ms CPU via predict_action_chunk "
+        f"(median of {args.repeats})"
     )
     if "training" in result:
         tr = result["training"]

@@ -53,7 +53,11 @@ _REGISTRY: dict[str, MethodKind] = {}
 
 
 def register_method_kind(kind: MethodKind, *, replace: bool = False) -> None:
-    """Add a method kind (``replace=True`` to override a built-in one)."""
+    """Add a method kind (``replace=True`` to override a built-in one).
+
+    With ``--workers > 1`` a kind registered at run time is pickled to the worker processes, so its
+    ``build`` / ``validate`` must be importable top-level functions (not lambdas or closures).
+    """
     if kind.name in _REGISTRY and not replace:
         raise ValueError(f"method kind {kind.name!r} is already registered")
     _REGISTRY[kind.name] = kind
@@ -179,7 +183,7 @@ for _kind in (
         needs_checkpoint=True,
         build=_build_dqn,
         validate=_validate_dqn,
-        description="stable-baselines3 DQN zip written by lerobot-matt train-dqn",
+        description="DQN checkpoint dir (or its model.zip) written by lerobot-matt train-dqn",
     ),
     _expert_kind("frontier", "frontier-based exploration expert"),
     _expert_kind("uncertainty", "uncertainty-based hybrid expert"),
@@ -194,3 +198,5 @@ for _kind in (
     ),
 ):
     register_method_kind(_kind)
+
+BUILTIN_KINDS: frozenset[str] = frozenset(_REGISTRY)

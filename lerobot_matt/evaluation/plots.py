@@ -32,7 +32,7 @@ def plot_nll_over_time(results: Sequence[EpisodeResult], path: Path) -> Path:
     """Top: the paper's per-step NLL (summed over targets); bottom: the reference per-target NLL."""
     if not results:
         raise ValueError("plot_nll_over_time needs at least one episode")
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10.5, 6.5), sharex=True)
     for r in results:
         t = np.arange(r.nll_paper.shape[0])
         top.plot(t, r.nll_paper, lw=1.2, label=r.method)
@@ -50,7 +50,7 @@ def plot_nll_over_time(results: Sequence[EpisodeResult], path: Path) -> Path:
     bottom.set_xlabel("timestep")
     for ax in (top, bottom):
         ax.grid(alpha=0.3)
-    top.legend(loc="upper left", fontsize=8, ncol=min(4, len(results)))
+    top.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # outside: never hides a curve
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -86,6 +86,9 @@ def _draw_snapshot(ax: plt.Axes, occupancy: OccupancyMap, result: EpisodeResult,
         w, h = np.maximum(4.0 * np.sqrt(np.maximum(lam[::-1], 0.0)), 6.0)
         angle = float(np.degrees(np.arctan2(vec[1, 1], vec[0, 1])))
         ax.add_patch(Ellipse(tuple(shot.mu[j]), w, h, angle=angle, fill=False, color="tab:green", lw=1.2))
+    # Ellipses of long-unobserved targets can be larger than the map; keep the map's frame.
+    ax.set_xlim(-0.5, occupancy.width - 0.5)
+    ax.set_ylim(occupancy.height - 0.5, -0.5)
     ax.set_title(f"{result.method}  t = {shot.step}", fontsize=8)
     ax.set_xticks([])
     ax.set_yticks([])

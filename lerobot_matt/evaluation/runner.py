@@ -8,7 +8,7 @@ import logging
 import multiprocessing as mp
 import os
 import time
-from concurrent.futures import FIRST_EXCEPTION, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
@@ -20,7 +20,14 @@ from tqdm import tqdm
 from lerobot_matt.evaluation.config import EvaluateConfig, EvaluationInputError, MethodSpec
 from lerobot_matt.evaluation.env_factory import make_eval_env
 from lerobot_matt.evaluation.episode_metrics import EpisodeResult, evaluate_record
-from lerobot_matt.evaluation.methods import Method, get_method_kind, validate_spec
+from lerobot_matt.evaluation.methods import (
+    BUILTIN_KINDS,
+    Method,
+    MethodKind,
+    get_method_kind,
+    register_method_kind,
+    validate_spec,
+)
 from lerobot_matt.evaluation.rollout import run_episode
 from lerobot_matt.evaluation.summary import MethodSummary, summarize_method
 from lerobot_matt.evaluation.writers import write_results
@@ -105,8 +112,10 @@ class _Worker:
 _WORKER: _Worker | None = None
 
 
-def _init_worker(cfg: EvaluateConfig) -> None:
+def _init_worker(cfg: EvaluateConfig, extra_kinds: tuple[MethodKind, ...] = ()) -> None:
     global _WORKER
+    for kind in extra_kinds:
+        register_method_kind(kind, replace=True)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     try:
@@ -136,21 +145,25 @@ def _run_serial(cfg: EvaluateConfig, tasks: list[EpisodeTask], bar: tqdm) -> lis
     return results
 
 
+def _runtime_kinds(cfg: EvaluateConfig) -> tuple[MethodKind, ...]:
+    """Kinds registered at run time (not built in): a fresh worker interpreter would not know them."""
+    return tuple(get_method_kind(s.kind) for s in cfg.methods if s.kind not in BUILTIN_KINDS)
+
+
 def _run_parallel(cfg: EvaluateConfig, tasks: list[EpisodeTask], bar: tqdm) -> list[EpisodeResult]:
     # forkserver: a clean interpreter per worker (no inherited torch threads or open files).
     ctx = mp.get_context("forkserver")
     results: list[EpisodeResult] = []
     with ProcessPoolExecutor(
-        max_workers=cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(cfg,)
+        max_workers=cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(cfg, _runtime_kinds(cfg))
     ) as pool:
         pending: set[Future[EpisodeResult]] = {pool.submit(_run_task, t) for t in tasks}
         while pending:
-            done, pending = wait(pending, return_when=FIRST_EXCEPTION)
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
                 exc = fut.exception()
                 if exc is not None:
-                    for other in pending:
-                        other.cancel()
+                    pool.shutdown(wait=False, cancel_futures=True)
                     raise exc
                 result = fut.result()
                 results.append(result)

@@ -46,11 +46,11 @@ class MattDiffConfig(DiffusionConfig):
     isotropically themselves (min-max per axis would distort the rigid transform).
     """
 
-    # Horizons (paper: 6 / 16 / 4; cpu preset: fewer observation frames for speed).
+    # Horizons T_o / horizon / T_a (paper: 6 / 16 / 4; the cpu preset keeps 2 observation frames for speed).
     n_obs_steps: int = 2
     horizon: int = 16
-    n_action_steps: int = 8
-    drop_n_last_frames: int = 7  # horizon - n_action_steps - n_obs_steps + 1
+    n_action_steps: int = 4
+    drop_n_last_frames: int = 11  # horizon - n_action_steps - n_obs_steps + 1
 
     # Parent's ResNet is never built; keeps offline runs from trying to fetch weights.
     pretrained_backbone_weights: str | None = None

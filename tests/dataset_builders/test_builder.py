@@ -125,6 +125,7 @@ def test_normalisation_stats_keep_mask_and_map_in_range(built: Callable[..., Bui
         assert np.all(np.asarray(stats[key]["min"]) == 0.0)
         assert np.all(np.asarray(stats[key]["max"]) == 1.0)
     ego_mean = np.asarray(stats[OBS_EGO_MAP]["mean"])
+    assert ego_mean.shape == (4, 1, 1)  # per channel, in the decoded units
     assert 0.0 <= ego_mean.min() and ego_mean.max() <= 1.0 and ego_mean.max() > 0.0
     # untouched keys keep LeRobot's own statistics
     assert np.asarray(stats[ACTION]["max"]).max() <= 10.0

@@ -14,7 +14,6 @@ from lerobot_matt.dataset_builders.sampling import training_delta_timestamps
 from .conftest import load
 
 
-
 def test_training_deltas_match_the_diffusion_config() -> None:
     from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 

@@ -28,7 +28,10 @@ def make_box_map() -> Callable[..., OccupancyMap]:
     """An open room with a ``border`` px wall and optional wall rectangles ``(x0, y0, x1, y1)``."""
 
     def make(
-        width: int = 400, height: int = 300, border: int = 10, walls: tuple[tuple[int, int, int, int], ...] = ()
+        width: int = 400,
+        height: int = 300,
+        border: int = 10,
+        walls: tuple[tuple[int, int, int, int], ...] = (),
     ) -> OccupancyMap:
         free = np.zeros((height, width), dtype=bool)
         free[border : height - border, border : width - border] = True

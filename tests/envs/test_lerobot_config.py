@@ -62,6 +62,7 @@ def test_vector_env_rollout_shapes(tracking_env_available: None, use_async: bool
         assert isinstance(vec, gym.vector.AsyncVectorEnv) == use_async
         obs, _ = vec.reset(seed=[1, 2], options={NEW_ROLLOUT_OPTION: True})
         assert vec.call("_max_episode_steps") == (3, 3)
+        assert vec.get_attr("max_episode_steps") == (3, 3)  # the env's own limit follows episode_length
         assert all(isinstance(t, str) for t in vec.call("task_description"))
         frames = vec.call("render")
         # Procedural maps differ per seed; the frames share one shape so LeRobot can stack them.

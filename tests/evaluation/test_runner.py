@@ -95,3 +95,40 @@ def test_parallel_workers_give_identical_results(
         assert (a.method, a.seed) == (b.method, b.seed)
         np.testing.assert_array_equal(a.nll_paper, b.nll_paper)
         np.testing.assert_array_equal(a.pose, b.pose)
+
+
+class _Explodes:
+    def reset(self, seed: int) -> None:
+        del seed
+
+    def act(self, obs: dict[str, np.ndarray], env: object) -> np.ndarray:
+        raise RuntimeError("boom")
+
+
+def _build_explodes(spec: object, device: str) -> _Explodes:
+    return _Explodes()
+
+
+def test_plugged_in_method_kind_runs_and_its_failure_names_it(
+    make_tiny_map: Callable[[int], Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from lerobot_matt.evaluation import methods
+
+    monkeypatch.setattr(methods, "_REGISTRY", dict(methods._REGISTRY))
+    methods.register_method_kind(
+        methods.MethodKind("explodes", needs_checkpoint=False, build=_build_explodes)
+    )
+    with pytest.raises(ValueError, match="already registered"):
+        methods.register_method_kind(
+            methods.MethodKind("explodes", needs_checkpoint=False, build=_build_explodes)
+        )
+    cfg = EvaluateConfig(
+        map_spec=str(make_tiny_map(1)),
+        methods=parse_methods("stationary,explodes"),
+        seeds=(9,),
+        max_steps=5,
+        out_dir=tmp_path / "eval",
+        progress=False,
+    )
+    with pytest.raises(RuntimeError, match=r"method 'explodes', seed 9 failed: RuntimeError\('boom'\)"):
+        evaluate(cfg)

@@ -78,3 +78,26 @@ def test_narrow_gap_spawn_crosses_on_relaxed_margin(make_env, caplog) -> None:
     assert collisions == 0
     assert any("relaxed" in r.getMessage() for r in caplog.records)
     assert np.hypot(ws.pose[0] - 120.0, ws.pose[1] - 80.0) > 15.0  # it moved out of the gap
+
+
+def test_failed_query_is_not_repeated_every_step(make_grid, caplog, monkeypatch) -> None:
+    nav = _nav(make_grid, "rooms")
+    planner = nav.planner(0)
+    calls = []
+
+    def failing_plan(start, goal, seed):
+        calls.append(seed)
+        return None
+
+    monkeypatch.setattr(planner, "plan", failing_plan)
+    start, goal = np.array([30.0, 30.0]), np.array([210.0, 30.0])  # wall in between: needs RRT*
+    with caplog.at_level(logging.WARNING, logger=NAV_LOGGER):
+        for _ in range(5):
+            a, status = nav.step(start, np.zeros(2), goal)
+            _valid_action(a)
+            assert status.failed
+    assert len(calls) == 1
+    assert any("rrt-failed" in r.getMessage() for r in caplog.records)
+    for _ in range(ExpertParams().navigator.failed_goal_cooldown):
+        nav.step(start, np.zeros(2), goal)
+    assert len(calls) == 2  # retried after the cooldown

@@ -94,7 +94,10 @@ def test_houseexpo_l_shape(tmp_path: Path) -> None:
         ("{not json", "not a HouseExpo JSON"),
         (json.dumps({"verts": [[0, 0], [1, 0], [1, 1]]}), "not a HouseExpo JSON"),
         (json.dumps({"verts": [[0, 0], [1, 0]], "bbox": {"min": [0, 0], "max": [1, 1]}}), "verts must be"),
-        (json.dumps({"verts": [[0, 0], [1, 0], [1, 1]], "bbox": {"min": [0, 0], "max": [0, 1]}}), "empty bbox"),
+        (
+            json.dumps({"verts": [[0, 0], [1, 0], [1, 1]], "bbox": {"min": [0, 0], "max": [0, 1]}}),
+            "empty bbox",
+        ),
     ],
 )
 def test_houseexpo_corrupt(tmp_path: Path, text: str, match: str) -> None:

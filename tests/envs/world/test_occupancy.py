@@ -40,7 +40,7 @@ def test_chamfer_thresholds_match_opencv_on_paper_maps(shared_maps, name: str) -
 
 def test_largest_component_matches_opencv() -> None:
     free = np.random.default_rng(5).random((120, 150)) > 0.45
-    n, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
+    _n, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
     sizes = np.bincount(labels[free])
     np.testing.assert_array_equal(largest_component(free), labels == np.argmax(sizes))
 

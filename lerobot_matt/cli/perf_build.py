@@ -1,0 +1,138 @@
+"""``lerobot-matt perf build``: end-to-end build throughput (env + expert + writing) per worker count."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import tempfile
+from pathlib import Path
+from typing import Any
+
+
+def _ints(value: str) -> list[int]:
+    return [int(v) for v in value.split(",") if v.strip()]
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "build", help="dataset build throughput (frames/s per worker) and size per frame"
+    )
+    p.add_argument(
+        "--workers", type=_ints, default=[1, 2], help="comma-separated worker counts (default 1,2)"
+    )
+    p.add_argument(
+        "--episodes-per-worker", type=int, default=3, help="episodes per worker per run (default 3)"
+    )
+    p.add_argument("--max-steps", type=int, default=300, help="steps per episode (default 300)")
+    p.add_argument("--maps", nargs="+", default=["procedural"], help="maps (default procedural)")
+    p.add_argument("--experts", default="frontier,uncertainty,time")
+    p.add_argument("--source", choices=("env", "synthetic"), default="env")
+    p.add_argument(
+        "--repeats", type=int, default=3, help="runs per worker count; median reported (default 3)"
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--compare-storage",
+        action="store_true",
+        help="instead: store the same episodes' ego maps as float32 / uint8 arrays and PNG images and compare",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=run)
+
+
+def measure(args: argparse.Namespace) -> dict[str, Any]:
+    from lerobot_matt.dataset_builders.builder import build_dataset
+    from lerobot_matt.dataset_builders.config import BuildConfig
+
+    experts = tuple(e for e in args.experts.split(",") if e)
+    runs: dict[int, list[dict[str, float]]] = {w: [] for w in args.workers}
+    scratch = Path(tempfile.mkdtemp(prefix="matt_perf_build_"))
+    try:
+        for rep in range(args.repeats):
+            for workers in args.workers:  # interleaved: every worker count sees the same machine load
+                root = scratch / f"w{workers}_r{rep}"
+                config = BuildConfig(
+                    repo_id="perf/build",
+                    root=root,
+                    maps=tuple(args.maps),
+                    experts=experts,
+                    episodes=args.episodes_per_worker * workers,
+                    max_steps=args.max_steps,
+                    workers=workers,
+                    seed=args.seed + rep,
+                    source=args.source,
+                )
+                summary = build_dataset(config, progress=False)
+                runs[workers].append(
+                    {
+                        "frames": summary.frames,
+                        "seconds": summary.seconds,
+                        "frames_per_s": summary.frames_per_s,
+                        "frames_per_s_per_worker": summary.frames_per_s / workers,
+                        "bytes_per_frame": summary.bytes_on_disk / max(summary.frames, 1),
+                    }
+                )
+                shutil.rmtree(root, ignore_errors=True)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    result: dict[str, Any] = {"source": args.source, "max_steps": args.max_steps, "repeats": args.repeats}
+    per: dict[str, Any] = {}
+    for workers, rows in runs.items():
+        per[str(workers)] = {
+            key: statistics.median(r[key] for r in rows)
+            for key in ("frames_per_s", "frames_per_s_per_worker", "bytes_per_frame", "seconds")
+        } | {"runs": rows}
+    result["workers"] = per
+    if 1 in runs and len(runs) > 1:
+        base = per["1"]["frames_per_s"]
+        result["scaling"] = {w: per[w]["frames_per_s"] / base for w in per if w != "1"}
+    return result
+
+
+def compare_storage(args: argparse.Namespace) -> dict[str, Any]:
+    from lerobot_matt.dataset_builders.config import BuildConfig
+    from lerobot_matt.dataset_builders.plan import make_plan
+    from lerobot_matt.dataset_builders.rollout import RolloutSource
+    from lerobot_matt.dataset_builders.storage_compare import compare
+    from lerobot_matt.dataset_builders.synthetic import synthetic_episode
+
+    experts = tuple(e for e in args.experts.split(",") if e)
+    config = BuildConfig(
+        repo_id="perf/storage",
+        root=Path(tempfile.gettempdir()) / "unused",
+        maps=tuple(args.maps),
+        experts=experts,
+        episodes=args.episodes_per_worker,
+        max_steps=args.max_steps,
+        seed=args.seed,
+        source=args.source,
+    )
+    plan = make_plan(config)
+    if args.source == "env":
+        source = RolloutSource(config)
+        records = [source.generate(spec) for spec in plan]
+    else:
+        records = [synthetic_episode(spec, 6) for spec in plan]
+    return {"source": args.source, **compare(records)}
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.compare_storage:
+        result = compare_storage(args)
+        print(json.dumps(result, indent=2))
+        return 0
+    result = measure(args)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for workers, row in result["workers"].items():
+            print(
+                f"{workers} worker(s): {row['frames_per_s']:.0f} frames/s "
+                f"({row['frames_per_s_per_worker']:.0f} per worker), "
+                f"{row['bytes_per_frame'] / 1e3:.2f} KB/frame"
+            )
+        for workers, ratio in result.get("scaling", {}).items():
+            print(f"scaling 1 -> {workers} workers: x{ratio:.2f}")
+    return 0
