@@ -182,11 +182,11 @@ def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
     todo = plan[start:]
     new_frames = 0
     journaled = {i for i in journaled_indices(store.journal_dir) if i >= start}
+    # Fork the workers before tqdm starts its monitor thread: fewer threads in the parent at fork time.
+    pool: Pool | None = _context().Pool(config.workers, _init_worker, (config,)) if todo else None
     bar = tqdm(total=len(plan), initial=start, unit="ep", desc="build-dataset", disable=not progress)
-    pool: Pool | None = None
     try:
-        if todo:
-            pool = _context().Pool(config.workers, initializer=_init_worker, initargs=(config,))
+        if pool is not None:
             features = dataset_features(n_slots(config))
             active: Pool = pool
 

@@ -48,7 +48,7 @@ class BuildConfig:
     workers: int = 1
     seed: int = 0
     resume: bool = False
-    checkpoint_every: int = 10
+    checkpoint_every: int = 20
     source: str = "env"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
 

@@ -15,6 +15,7 @@ import json
 import os
 import zlib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -38,9 +39,10 @@ def write_journal(journal_dir: Path, record: EpisodeRecord) -> Path:
     path = journal_path(journal_dir, record.spec.index)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     meta = json.dumps({"spec": record.spec.to_dict(), "provenance": record.provenance}, default=_plain)
-    arrays = {f"{_FRAME}{key}": values for key, values in record.frames.items()}
+    arrays: dict[str, Any] = {f"{_FRAME}{key}": values for key, values in record.frames.items()}
+    arrays[_META] = np.array(meta)
     buffer = io.BytesIO()
-    np.savez(buffer, **arrays, **{_META: np.array(meta)})
+    np.savez(buffer, **arrays)
     with open(tmp, "wb") as fh:
         fh.write(zlib.compress(buffer.getbuffer(), 1))
         fh.flush()

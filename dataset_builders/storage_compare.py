@@ -58,6 +58,7 @@ def compare(records: list[Any], samples: int = 30, seed: int = 0) -> dict[str, A
     scratch = Path(tempfile.mkdtemp(prefix="matt_storage_"))
     old_cache = datasets.config.HF_DATASETS_CACHE
     out: dict[str, Any] = {"frames": n_frames, "episodes": len(records)}
+    datasets.disable_progress_bars()
     try:
         for variant in VARIANTS:
             root = scratch / variant

@@ -18,11 +18,15 @@ Episodes after the last commit are regenerated; the plan makes them identical. W
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
 import shutil
+import signal
+import threading
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -60,6 +64,23 @@ _APPEND_ONLY = ("data", "meta/episodes")
 ROBOT_TYPE = "matt_tracking_agent"
 # No video features: naming the backend skips LeRobot's torchcodec probe (a long traceback on this box).
 VIDEO_BACKEND = "pyav"
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """Hold Ctrl-C until the block ends: an episode is either fully written or not started, so the
+    commit that follows an interruption never sees half an episode."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if received:
+        raise KeyboardInterrupt
 
 
 def journal_dir(root: Path) -> Path:
@@ -225,16 +246,16 @@ class DatasetStore:
                 raise BuildStateError(
                     f"{root / rel} changed after it was committed; the build state is damaged"
                 )
-        for rel in committed:
-            if not (root / rel).is_file():
-                raise BuildStateError(f"committed file {root / rel} is missing; the build state is damaged")
-        for rel in _MUTABLE:
-            saved = checkpoint / rel.name
+        for name in committed:
+            if not (root / name).is_file():
+                raise BuildStateError(f"committed file {root / name} is missing; the build state is damaged")
+        for mutable in _MUTABLE:
+            saved = checkpoint / mutable.name
             if saved.is_file():
-                (root / rel).parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(saved, root / rel)
-            elif (root / rel).exists():
-                (root / rel).unlink()
+                (root / mutable).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(saved, root / mutable)
+            elif (root / mutable).exists():
+                (root / mutable).unlink()
         shutil.rmtree(root / "images", ignore_errors=True)
         for leftover in root.glob("tmp*"):  # LeRobot's temporary video folders
             if leftover.is_dir():
@@ -260,28 +281,30 @@ class DatasetStore:
             raise RuntimeError(
                 f"episode {record.spec.index} written out of order (expected {self.n_episodes})"
             )
-        dataset = self._writer()
-        for t in range(record.length):
-            dataset.add_frame(record.frame(t))
-        fast_save_episode(dataset, record.stats)
-        self.episodes.append(
-            {
-                "episode_index": record.spec.index,
-                "length": record.length,
-                **record.spec.to_dict(),
-                **record.provenance,
-            }
-        )
-        self._uncommitted += 1
-        if self._uncommitted >= self.checkpoint_every:
-            self.commit()
+        with _sigint_deferred():
+            dataset = self._writer()
+            for t in range(record.length):
+                dataset.add_frame(record.frame(t))
+            fast_save_episode(dataset, record.stats)
+            self.episodes.append(
+                {
+                    "episode_index": record.spec.index,
+                    "length": record.length,
+                    **record.spec.to_dict(),
+                    **record.provenance,
+                }
+            )
+            self._uncommitted += 1
+            if self._uncommitted >= self.checkpoint_every:
+                self.commit()
 
     def commit(self) -> None:
         """Make every episode written so far durable."""
-        if self._dataset is not None:
-            self._dataset.finalize()
-            self._dataset = None
-        self._commit(dataset_finalized=True)
+        with _sigint_deferred():
+            if self._dataset is not None:
+                self._dataset.finalize()
+                self._dataset = None
+            self._commit(dataset_finalized=True)
 
     def complete(self) -> None:
         """Commit, fix the normalisation statistics, write the card and drop the build state."""

@@ -59,7 +59,7 @@ def synthetic_episode(spec: EpisodeSpec, n_slots: int) -> EpisodeRecord:
     ys, xs = np.nonzero(free[40:-40, 40:-40])
     k = int(rng.integers(len(ys)))
     pos = np.array([xs[k] + 40.0, ys[k] + 40.0])
-    vel = np.zeros(2)
+    vel: np.ndarray = np.zeros(2)
     mu = np.zeros((n_slots, 2))
     cov = np.tile(np.eye(2) * _SIGMA_BAR**2, (n_slots, 1, 1))
     detected = np.zeros(n_slots, dtype=bool)

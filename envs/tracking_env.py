@@ -15,7 +15,7 @@ from lerobot_matt.envs.rendering import render_frame
 from lerobot_matt.envs.world.ego_map import N_CHANNELS, build_ego_map
 from lerobot_matt.envs.world.floorplan import FloorPlanParams
 from lerobot_matt.envs.world.loaders import PROCEDURAL, load_map
-from lerobot_matt.envs.world.metrics import step_metrics
+from lerobot_matt.envs.world.metrics import StepMetrics, step_metrics
 from lerobot_matt.envs.world.occupancy import MAX_MAP_SIDE_PX, OccupancyMap
 from lerobot_matt.envs.world.params import WorldParams
 from lerobot_matt.envs.world.simulation import reset_world, step_world
@@ -26,6 +26,7 @@ _RESET_OPTIONS = frozenset({"map", "num_targets", "robot_xy", "robot_th", "targe
 _COORD_BOUND = 2.0 * MAX_MAP_SIDE_PX
 _COV_BOUND = 1e12
 _SEED_HIGH = 2**63 - 1
+_METRIC_FIELDS = tuple(f.name for f in dataclasses.fields(StepMetrics))
 
 
 def _obs_space(n_slots: int, ego_size: int) -> spaces.Dict:
@@ -261,7 +262,8 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def _observation(self) -> dict[str, np.ndarray]:
         s = self.world_state
-        targets = np.tile(self._undetected, (s.n_slots, 1))
+        targets = np.empty((s.n_slots, 5), dtype=np.float32)
+        targets[:] = self._undetected
         d = s.detected
         if d.any():
             targets[d, 0:2] = s.mu[d]
@@ -291,9 +293,8 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         # NaN != NaN would fail its determinism check.
         pos = np.zeros((k, 2))
         pos[: s.n_targets] = s.target_pos
-        metrics = dataclasses.asdict(
-            step_metrics(pos, exists, s.mu, s.cov, s.detected, self.params.kalman.sigma_bar_px)
-        )
+        m = step_metrics(pos, exists, s.mu, s.cov, s.detected, self.params.kalman.sigma_bar_px)
+        metrics = {name: getattr(m, name) for name in _METRIC_FIELDS}  # == dataclasses.asdict(m), faster
         if not math.isfinite(metrics["rmse"]):
             metrics["rmse"] = None
         return {

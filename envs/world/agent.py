@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,19 +16,25 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def footprint_collides(points: np.ndarray, theta: float, free: np.ndarray, footprint_px: int) -> bool:
-    """Whether a footprint (4 corners of the square rotated by ``theta``, rounded to cells) placed at any
-    of ``points`` (P, 2) touches an obstacle or leaves the map."""
+def footprint_collides(
+    points: Sequence[tuple[float, float]] | np.ndarray, theta: float, free: np.ndarray, footprint_px: int
+) -> bool:
+    """Whether a footprint (4 corners of the square rotated by ``theta``, rounded half-to-even to cells)
+    placed at any of ``points`` (P, 2) touches an obstacle or leaves the map."""
     h, w = free.shape
     half = footprint_px / 2
     c, s = math.cos(theta), math.sin(theta)
-    corners = np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
-    off = np.stack([c * corners[:, 0] - s * corners[:, 1], s * corners[:, 0] + c * corners[:, 1]], axis=1)
-    cells = np.rint(points[:, None, :] + off[None, :, :]).reshape(-1, 2).astype(np.int64)
-    cx, cy = cells[:, 0], cells[:, 1]
-    if cx.min() < 0 or cy.min() < 0 or cx.max() >= w or cy.max() >= h:
-        return True
-    return not bool(free[cy, cx].all())
+    offsets = [
+        (c * dx - s * dy, s * dx + c * dy)
+        for dx, dy in ((-half, -half), (half, -half), (half, half), (-half, half))
+    ]
+    # Plain Python: a step checks at most ~60 cells, far below numpy's per-call overhead.
+    for px, py in points:
+        for ox, oy in offsets:
+            cx, cy = round(px + ox), round(py + oy)
+            if cx < 0 or cy < 0 or cx >= w or cy >= h or not free[cy, cx]:
+                return True
+    return False
 
 
 @dataclass(frozen=True)
@@ -57,10 +64,9 @@ def step_agent(
     nx, ny = x + vx, y + vy
     if params.swept_collision:
         n = max(1, math.ceil(math.hypot(vx, vy)))
-        t = np.arange(1, n + 1) / n
-        pts = np.stack([x + t * vx, y + t * vy], axis=1)
+        pts = [(x + i / n * vx, y + i / n * vy) for i in range(1, n + 1)]
     else:
-        pts = np.array([[nx, ny]])
+        pts = [(nx, ny)]
     collided = footprint_collides(pts, th_new, free, params.footprint_px)
     new_vel = np.array([vx, vy])
     if collided:

@@ -34,14 +34,14 @@ def _offsets(size: int, px_per_cell: int) -> tuple[np.ndarray, np.ndarray]:
 def visit_scale(visit_hist: np.ndarray, percentile: float) -> float:
     """``max(1, percentile(visits[visits > 0]))`` with numpy's linear interpolation, from the histogram
     ``visit_hist[c]`` = number of cells visited exactly c times (entry 0 is ignored)."""
-    cum = np.cumsum(visit_hist[1:])
+    cum = visit_hist[1:].cumsum()
     n = int(cum[-1]) if cum.size else 0
     if n == 0:
         return 1.0
     rank = percentile / 100.0 * (n - 1)
     lo = math.floor(rank)
     hi = min(lo + 1, n - 1)
-    v_lo, v_hi = 1 + np.searchsorted(cum, [lo, hi], side="right")
+    v_lo, v_hi = 1 + cum.searchsorted([lo, hi], side="right")
     return max(1.0, float(v_lo) + (rank - lo) * float(v_hi - v_lo))
 
 
@@ -71,15 +71,15 @@ def build_ego_map(
     ys *= wp
     ys += xs
     idx = ys.astype(np.intp)
-    free = np.take(occ.padded_free(p).reshape(-1), idx)
-    known = np.take(state.known_padded.reshape(-1), idx)
+    free = occ.padded_free(p).reshape(-1).take(idx)
+    known = state.known_padded.reshape(-1).take(idx)
     planes = out.reshape(N_CHANNELS, -1)
     planes[0] = known  # known cells are always free
     np.greater(free, known, out=planes[1], casting="unsafe")
-    np.logical_and(np.take(state.fov_padded.reshape(-1), idx), free, out=planes[3], casting="unsafe")
+    np.logical_and(state.fov_padded.reshape(-1).take(idx), free, out=planes[3], casting="unsafe")
     scale = visit_scale(state.visit_hist, params.visit_percentile)
     # Quantised in float64 so the level k = floor(255 * visits / scale) does not depend on float32 rounding.
-    v = np.take(state.visits_padded.reshape(-1), idx) * (255.0 / scale)
+    v = state.visits_padded.reshape(-1).take(idx) * (255.0 / scale)
     v *= free
     np.minimum(v, 255.0, out=v)
     np.floor(v, out=v)

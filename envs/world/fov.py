@@ -63,14 +63,14 @@ def cast_rays(pose: np.ndarray, free_padded: np.ndarray, pad: int, params: FovPa
     inc[0, :, 1:] = (dx / safe)[:, None]
     inc[1, :, 1:] = (dy / safe)[:, None]
     # cumsum accumulates left to right, i.e. exactly like the reference's repeated `x += x_inc`.
-    cells = np.cumsum(inc, axis=2)
+    cells = inc.cumsum(axis=2)
     np.rint(cells, out=cells)
     cx, cy = cells[0], cells[1]
     wp = free_padded.shape[1]
     flat = cy * wp
     flat += cx
     flat += pad * wp + pad
-    blocked = ~np.take(free_padded.reshape(-1), flat.astype(np.intp))
+    blocked = ~free_padded.reshape(-1).take(flat.astype(np.intp))
     blocked &= np.arange(n)[None, :] < steps[:, None]
     first = blocked.argmax(axis=1)
     rows = np.arange(params.n_rays)
@@ -90,7 +90,10 @@ def fov_polygon(pose: np.ndarray, rays: np.ndarray, params: FovParams) -> np.nda
     inner_l = (x + r * math.cos(th - half), y + r * math.sin(th - half))
     inner_r = (x + r * math.cos(th + half), y + r * math.sin(th + half))
     # The reference stores the polygon as float32 and closes it by repeating inner_left.
-    poly = np.vstack([inner_l, rays[keep], inner_r, inner_l]).astype(np.float32).astype(np.float64)
+    kept = rays[keep]
+    poly = np.empty((kept.shape[0] + 3, 2))
+    poly[0], poly[1:-2], poly[-2], poly[-1] = inner_l, kept, inner_r, inner_l
+    poly = poly.astype(np.float32).astype(np.float64)
     if params.filter_angle_rad > 0 and poly.shape[0] > 3:
         d_in = poly[1:-1] - poly[:-2]
         d_out = poly[2:] - poly[1:-1]
@@ -116,3 +119,4 @@ def compute_fov(pose: np.ndarray, free_padded: np.ndarray, pad: int, params: Fov
     x_hi, y_hi = max(x_hi, x_lo), max(y_hi, y_lo)
     mask = fill_polygon(poly, x_lo, y_lo, x_hi - x_lo, y_hi - y_lo)
     return FovResult(rays=rays, polygon=poly, bbox=(x_lo, y_lo, x_hi, y_hi), mask=mask)
+

@@ -46,16 +46,23 @@ def fill_polygon(vertices: np.ndarray, x_lo: int, y_lo: int, width: int, height:
     x0, y0, x1, y1 = _edges(vertices)
     ys = np.arange(y_lo, y_lo + height, dtype=np.float64)[:, None]
     spans = (np.minimum(y0, y1) <= ys) & (ys < np.maximum(y0, y1))
-    rows, edges = np.nonzero(spans)
+    rows, edges = spans.nonzero()
     stride = width + 1
     if rows.size == 0:
         return np.zeros((height, width), dtype=bool)
     ey0 = y0[edges]
     xc = x0[edges] + (ys[rows, 0] - ey0) * (x1[edges] - x0[edges]) / (y1[edges] - ey0)
     # Cell x is right of the crossing iff x > xc, i.e. x >= floor(xc) + 1.
-    col = np.clip(np.floor(xc).astype(np.int64) + 1 - x_lo, 0, width)
-    pos = np.sort(rows * stride + col)
-    runs = np.diff(pos, prepend=0, append=height * stride)
+    col = np.floor(xc).astype(np.int64)
+    col += 1 - x_lo
+    np.maximum(col, 0, out=col)
+    np.minimum(col, width, out=col)
+    pos = rows * stride + col
+    pos.sort()
+    runs = np.empty(pos.size + 1, dtype=np.int64)
+    runs[0] = pos[0]
+    np.subtract(pos[1:], pos[:-1], out=runs[1:-1])
+    runs[-1] = height * stride - pos[-1]
     inside = np.zeros(runs.size, dtype=bool)
     inside[1::2] = True
     return np.repeat(inside, runs).reshape(height, stride)[:, :width]

@@ -123,8 +123,8 @@ def step_targets(pos: np.ndarray, noise: TargetNoise, free: np.ndarray) -> np.nd
     h, w = free.shape
     old = pos.astype(np.float32)
     new = old + noise.next()
-    np.clip(new[:, 0], np.float32(0), np.float32(w - 1), out=new[:, 0])
-    np.clip(new[:, 1], np.float32(0), np.float32(h - 1), out=new[:, 1])
+    np.maximum(new, np.float32(0), out=new)
+    np.minimum(new, np.array([w - 1, h - 1], dtype=np.float32), out=new)
     cells = np.rint(new).astype(np.int64)
     ok = free[cells[:, 1], cells[:, 0]]
     return np.where(ok[:, None], new, old).astype(np.float64)

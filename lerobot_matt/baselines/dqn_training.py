@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -70,6 +72,14 @@ class _ProgressCallback(BaseCallback):
             self.bar.close()
 
 
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def _in_main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
 def build_model(config: DqnConfig) -> DQN:
     """The SB3 DQN over one env per map (``DummyVecEnv``), seeded with ``config.seed``."""
 
@@ -115,8 +125,8 @@ def build_model(config: DqnConfig) -> DQN:
 def train_dqn(config: DqnConfig, out_dir: str | Path, progress: bool = True) -> DqnTrainResult:
     """Train for ``config.timesteps`` env steps and save ``out_dir/{model.zip, dqn_checkpoint.json}``.
 
-    ``out_dir`` must not hold a checkpoint already. On Ctrl-C the partial model is saved (and says so in
-    its metadata) before the interrupt propagates.
+    ``out_dir`` must not hold a checkpoint already. On Ctrl-C or SIGTERM (e.g. ``timeout``) the partial
+    model is saved (and says so in its metadata) before a ``KeyboardInterrupt`` propagates.
     """
     out = Path(out_dir)
     if (out / MODEL_FILE).exists():
@@ -126,10 +136,14 @@ def train_dqn(config: DqnConfig, out_dir: str | Path, progress: bool = True) -> 
     callback = _ProgressCallback(config.timesteps, progress)
     start = time.perf_counter()
     interrupted = False
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt) if _in_main_thread() else None
     try:
         model.learn(total_timesteps=config.timesteps, callback=callback, progress_bar=False)
     except KeyboardInterrupt:
         interrupted = True
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     wall = time.perf_counter() - start
     done = int(model.num_timesteps)
     buffer = model.ep_info_buffer

@@ -1,10 +1,11 @@
 """stable-baselines3 features extractor of the DQN baseline: compact ego-map CNN + matt_diff target encoder.
 
-Map: a small strided CNN instead of the matt_diff Performer map encoder. The Performer costs ~2.4 GFLOP
-per frame, and DQN evaluates its network on every env step and on 2 x batch observations per gradient
-step, which would bring training on two shared CPU cores to a crawl; a flattened CNN also keeps the
-wall layout spatially explicit for the Q-values. The reference DQN also used a small CNN (Conv k4 s3 /
-k3 s2 over the 128 x 128 map).
+Map: a small strided CNN instead of the matt_diff Performer map encoder. DQN evaluates its network on
+every env step and on 2 x batch observations per gradient step; even the cpu-preset Performer encoder
+takes ~0.6 s per batch-32 gradient step on one thread (forward + backward 420 ms, target forward 164 ms),
+against ~30 ms for this CNN, which would bring training to a few env steps per second. A flattened CNN
+also keeps the wall layout spatially explicit for the Q-values. The reference DQN also used a small CNN
+(Conv k4 s3 / k3 s2 over the 128 x 128 map).
 Targets: the matt_diff ``TargetEncoder`` itself (agent-frame slot features, masked set attention, mean
 pooling), smaller; the reference DQN fed the raw global pose and slots instead.
 """

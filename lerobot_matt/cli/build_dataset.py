@@ -41,7 +41,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--resume", action="store_true", help="continue an interrupted build in --root")
     p.add_argument("--push-to-hub", action="store_true", help="push the finished dataset to the Hub")
     p.add_argument("--private", action="store_true", help="with --push-to-hub: create a private repository")
-    p.add_argument("--checkpoint-every", type=int, default=10, help="episodes between commits (default 10)")
+    p.add_argument("--checkpoint-every", type=int, default=20, help="episodes between commits (default 20)")
     p.add_argument("--source", choices=("env", "synthetic"), default="env", help=argparse.SUPPRESS)
     p.add_argument(
         "--env-kwargs",

@@ -36,7 +36,7 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--compare-storage",
         action="store_true",
-        help="instead: store the same episodes' ego maps as float32 / uint8 arrays and PNG images and compare",
+        help="instead: store the same episodes' ego maps as float32 / uint8 arrays and as PNG; compare",
     )
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import sys
@@ -39,12 +40,13 @@ def measure(
     env.reset(seed=seed)
     env.step(np.zeros(2, dtype=np.float32))  # warm-up (and the passive env checker's first step)
     actions = rng.uniform(-10, 10, size=(steps, 2)).astype(np.float32)
-    rates = []
+    rates, cpu_rates = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for a in actions:
             env.step(a)
         rates.append(steps / (time.perf_counter() - t0))
+        cpu_rates.append(steps / max(time.process_time() - c0, 1e-9))
     occ = env.unwrapped.occupancy  # type: ignore[attr-defined]
     env.close()
     return {
@@ -56,6 +58,9 @@ def measure(
         "steps_per_s": statistics.median(rates),
         "steps_per_s_runs": rates,
         "ms_per_step": 1000.0 / statistics.median(rates),
+        # Steps per second of process CPU time: what one free core would give on a shared, loaded machine.
+        "cpu_steps_per_s": statistics.median(cpu_rates),
+        "load_avg_1min": os.getloadavg()[0],
         "peak_rss_mb": _peak_rss_mb(),
     }
 
@@ -67,7 +72,8 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print(
             f"{result['map']} {result['map_size_wh']}: {result['steps_per_s']:.0f} steps/s "
-            f"({result['ms_per_step']:.3f} ms/step, median of {result['repeats']}), "
+            f"({result['ms_per_step']:.3f} ms/step, median of {result['repeats']}; "
+            f"{result['cpu_steps_per_s']:.0f} steps per CPU-second), "
             f"peak RSS {result['peak_rss_mb']:.0f} MB"
         )
     return 0

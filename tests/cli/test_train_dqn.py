@@ -51,3 +51,30 @@ def test_train_dqn_cli_rejects_bad_arguments() -> None:
     args = parser.parse_args(["train-dqn", "--map", "procedural", "--timesteps", "0", "--out", "x"])
     with pytest.raises(ValueError, match=r"DqnConfig\.timesteps"):
         args.func(args)
+
+
+@pytest.mark.slow
+def test_sigterm_saves_a_partial_checkpoint(tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "dqn"
+    log = tmp_path / "stderr.txt"
+    cmd = [sys.executable, "-m", "lerobot_matt.cli.main", "train-dqn", "--map", "procedural:3"]
+    cmd += ["--timesteps", "100000", "--out", str(out), "--buffer-size", "300", "--learning-starts", "50"]
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": "1"}
+    with log.open("w") as err:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, env=env)
+        deadline = time.monotonic() + 120
+        while "train-dqn:" not in log.read_text() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=120)
+    assert proc.returncode != 0
+    meta = json.loads((out / "dqn_checkpoint.json").read_text())
+    assert meta["training"]["interrupted"] is True and 0 < meta["training"]["timesteps_done"] < 100000
+    assert load_dqn_policy(out).checkpoint.training["interrupted"] is True

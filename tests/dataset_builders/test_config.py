@@ -36,7 +36,7 @@ def test_invalid_fields_are_named(tmp_path: Path, overrides: dict, field: str) -
 
 
 def test_missing_map_names_the_path(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="nope.png"):
+    with pytest.raises(ValueError, match=r"nope\.png"):
         _cfg(tmp_path, maps=(str(tmp_path / "nope.png"),))
 
 

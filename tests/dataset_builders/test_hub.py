@@ -17,7 +17,7 @@ from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.hub import HubUnavailableError, pull_dataset, push_dataset
 from lerobot_matt.dataset_builders.store import STATE_DIR
 
-from .conftest import REPO_ID, assert_same_frames, load
+from .conftest import REPO_ID, assert_same_frames
 
 
 class FakeHub:
@@ -126,7 +126,7 @@ def test_push_offline_gives_our_error(
 
 
 def test_pull_of_a_dataset_that_is_not_local_offline_gives_our_error(tmp_path: Path) -> None:
-    # HF_HUB_OFFLINE=1 (tests/conftest.py): the real LeRobot code path raises OfflineModeIsEnabled deep inside.
+    # HF_HUB_OFFLINE=1 (tests/conftest.py): LeRobot itself raises OfflineModeIsEnabled from deep inside.
     with pytest.raises(HubUnavailableError, match="not available locally"):
         pull_dataset("nobody/not_built_here", root=tmp_path / "missing")
 
@@ -135,4 +135,3 @@ def test_push_refuses_an_incomplete_build(make_config: Callable[..., BuildConfig
     config = make_config()
     with pytest.raises(ValueError, match="not a complete"):
         push_dataset(config.root, REPO_ID)
-    assert load  # keep the helper import used by the module

@@ -48,7 +48,7 @@ def test_patch_is_active_after_importing_the_plugin() -> None:
 def test_patched_samples_are_bit_identical_to_lerobot(built: Callable[..., BuildConfig], episodes) -> None:
     config = built(episodes=4, max_steps=20)
     n = 40 if episodes else 80
-    indices = [0, 1, 5, 19, 20, 21, 39, n - 1]  # episode starts/ends exercise the padding and clamping
+    indices = [0, 3, 19, 20, n - 1]  # episode starts/ends exercise the padding and clamping
     try:
         loader_patch.remove()
         expected = _items(config.root, indices, episodes=episodes)

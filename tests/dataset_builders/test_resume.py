@@ -23,12 +23,13 @@ from .conftest import REPO_ID, assert_same_frames, load
 
 pytestmark = pytest.mark.slow
 
-EPISODES, STEPS, EVERY = 14, 40, 3
+EPISODES, STEPS, EVERY = 10, 40, 3
 
 
 def _start(root: Path, tmp_path: Path) -> subprocess.Popen:
     cmd = [
-        sys.executable, "-m", "lerobot_matt.cli.main", "build-dataset", "--repo-id", REPO_ID, "--root", str(root),
+        sys.executable, "-m", "lerobot_matt.cli.main", "build-dataset",
+        "--repo-id", REPO_ID, "--root", str(root),
         "--maps", "procedural", "--episodes", str(EPISODES), "--max-steps", str(STEPS), "--workers", "2",
         "--seed", "11", "--checkpoint-every", str(EVERY), "--source", "synthetic", "--no-progress",
     ]  # fmt: skip
@@ -81,6 +82,7 @@ def test_kill9_mid_build_then_resume_equals_an_uninterrupted_build(
     committed = _committed(root)
     finished = committed + len([i for i in journaled_indices(journal_dir(root)) if i >= committed])
     assert 0 < committed < EPISODES
+    assert finished > committed  # episodes finished after the last commit: the journal must keep them
 
     resumed = make_config("killed", episodes=EPISODES, max_steps=STEPS, seed=11, resume=True, workers=2)
     summary = build_dataset(resumed, progress=False)

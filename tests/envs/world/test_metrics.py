@@ -133,13 +133,20 @@ def test_batch_step_metrics_equals_per_step() -> None:
         )
 
 
-def test_step_metrics_is_fast(make_step: Callable[..., dict[str, np.ndarray]]) -> None:
-    # The env calls it every step; a regression to a per-call cost of ~30 us would show up in perf env.
+def test_step_metrics_is_faster_than_the_vectorised_form(
+    make_step: Callable[..., dict[str, np.ndarray]],
+) -> None:
+    # The env calls it every step. A ratio measured in the same run is robust to a loaded machine
+    # (measured ~8x; a regression to numpy-per-slot code would bring it to ~1x).
     import timeit
 
     step = make_step(k=6, detected=[True, False, True, False, False, False])
-    per_call = min(timeit.repeat(lambda: M.step_metrics(**step, sigma_bar_px=300.0), number=2000, repeat=3))
-    assert per_call / 2000 < 50e-6
+    batch = {key: value[None] for key, value in step.items()}
+    scalar = min(timeit.repeat(lambda: M.step_metrics(**step, sigma_bar_px=300.0), number=2000, repeat=3))
+    vector = min(
+        timeit.repeat(lambda: M.batch_step_metrics(**batch, sigma_bar_px=300.0), number=2000, repeat=3)
+    )
+    assert scalar * 2.0 < vector
 
 
 def test_reference_terms_by_hand_and_clipping() -> None:

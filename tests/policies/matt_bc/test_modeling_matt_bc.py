@@ -68,7 +68,7 @@ def test_loss_decreases_on_a_tiny_batch(make_config: Make, make_window: Callable
         opt.zero_grad()
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        losses.append(float(loss.detach()))
     assert losses[-1] < 0.3 * losses[0], losses
 
 
