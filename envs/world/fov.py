@@ -119,4 +119,3 @@ def compute_fov(pose: np.ndarray, free_padded: np.ndarray, pad: int, params: Fov
     x_hi, y_hi = max(x_hi, x_lo), max(y_hi, y_lo)
     mask = fill_polygon(poly, x_lo, y_lo, x_hi - x_lo, y_hi - y_lo)
     return FovResult(rays=rays, polygon=poly, bbox=(x_lo, y_lo, x_hi, y_hi), mask=mask)
-

@@ -145,9 +145,14 @@ def measure_training(
     num_workers: int,
     steps: int,
     repeats: int,
+    mp_context: str = "fork",
     seed: int = 0,
 ) -> dict[str, Any]:
-    """Median over ``repeats`` blocks of ``steps`` training steps: samples/s and data-wait share."""
+    """Median over ``repeats`` blocks of ``steps`` training steps: samples/s and data-wait share.
+
+    ``mp_context``: DataLoader worker start method (lerobot-train's default is ``spawn``; the presets
+    set ``fork``, under which the workers inherit the project's loader patch).
+    """
     from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
     from lerobot.policies.factory import make_policy, make_pre_post_processors
@@ -166,6 +171,7 @@ def measure_training(
         num_workers=num_workers,
         drop_last=True,
         persistent_workers=num_workers > 0,
+        multiprocessing_context=mp_context if num_workers > 0 else None,
         generator=torch.Generator().manual_seed(seed),
     )
     batches = itertools.cycle(loader) if len(loader) > 0 else None
@@ -197,6 +203,7 @@ def measure_training(
         "dataset_frames": meta.total_frames,
         "batch_size": batch_size,
         "num_workers": num_workers,
+        "mp_context": mp_context,
         "steps_per_block": steps,
         "repeats": repeats,
         "samples_per_s": statistics.median(rates),
@@ -222,6 +229,7 @@ def _run(args: argparse.Namespace) -> int:
             args.num_workers,
             args.train_steps,
             args.repeats,
+            args.mp_context,
         )
     if args.json:
         print(json.dumps(result))
@@ -255,5 +263,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--batch-size", type=int, default=32)
     p.add_argument("--num-workers", type=int, default=2)
     p.add_argument("--train-steps", type=int, default=10, help="training steps per timed block")
+    p.add_argument("--mp-context", choices=("fork", "spawn"), default="fork", help="DataLoader workers")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run)
