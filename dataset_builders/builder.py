@@ -9,7 +9,9 @@ episodes per worker in flight so memory stays bounded.
 from __future__ import annotations
 
 import collections
+import json
 import multiprocessing as mp
+import shutil
 import signal
 import sys
 import time
@@ -27,7 +29,7 @@ from lerobot_matt.dataset_builders.features import dataset_features
 from lerobot_matt.dataset_builders.journal import journal_path, journaled_indices, read_journal, write_journal
 from lerobot_matt.dataset_builders.plan import EpisodeSpec, make_plan
 from lerobot_matt.dataset_builders.provenance import build_metadata
-from lerobot_matt.dataset_builders.store import DatasetStore, journal_dir, read_build_meta
+from lerobot_matt.dataset_builders.store import STATE_DIR, DatasetStore, journal_dir, read_build_meta
 
 DEFAULT_SLOTS = 6
 
@@ -145,8 +147,24 @@ def open_store(config: BuildConfig) -> DatasetStore:
     features = dataset_features(n_slots(config))
     meta = build_metadata(config, _dataset_env_params(config))
     if config.resume and config.root.exists():
-        return DatasetStore.reopen(config.root, config.repo_id, features, meta, config.checkpoint_every)
+        if not (config.root / STATE_DIR).exists() and _is_empty_lerobot_folder(config.root):
+            # Killed between LeRobot's create() and our first commit: nothing was written yet.
+            shutil.rmtree(config.root)
+        else:
+            return DatasetStore.reopen(config.root, config.repo_id, features, meta, config.checkpoint_every)
     return DatasetStore.create(config.root, config.repo_id, features, meta, config.checkpoint_every)
+
+
+def _is_empty_lerobot_folder(root: Path) -> bool:
+    info = root / "meta" / "info.json"
+    if any(root.glob("data/**/*.parquet")):
+        return False
+    if not info.is_file():
+        return not any(p for p in root.rglob("*") if p.is_file())
+    try:
+        return int(json.loads(info.read_text()).get("total_episodes", 1)) == 0
+    except (ValueError, OSError):
+        return False
 
 
 def _completed_summary(config: BuildConfig, meta: dict[str, Any], t0: float) -> BuildSummary:

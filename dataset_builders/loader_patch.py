@@ -83,7 +83,10 @@ def _as_torch_like_lerobot(values: np.ndarray, n_rows: int, shape: tuple[int, ..
         out = values.astype(np.float64, copy=False).astype(target)
     else:  # pragma: no cover - excluded by _leaf_values_and_shape
         raise _Unsupported(f"dtype {values.dtype}")
-    return torch.from_numpy(np.ascontiguousarray(out).reshape((n_rows, *shape)))
+    out = np.ascontiguousarray(out)
+    if not out.flags.writeable:
+        out = out.copy()  # never hand out views of Arrow's (memory-mapped, read-only) buffers
+    return torch.from_numpy(out.reshape((n_rows, *shape)))
 
 
 def _column_rows(table: Any, key: str, rows: Sequence[int]) -> torch.Tensor:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -18,8 +19,12 @@ DEFAULT_OUT = Path("outputs/demo")
 
 
 def run_demo(out_dir: Path = DEFAULT_OUT, seed: int = 0, steps: int = 300) -> dict[str, Any]:
-    """Roll out uniformly random actions for one episode (``block`` collisions so it runs ``steps``
-    steps) and save ``env_demo.png`` and ``env_demo_metrics.json``. Returns the summary."""
+    """Roll out random actions for one episode (``block`` collisions so it runs ``steps`` steps) and save
+    ``env_demo.png`` and ``env_demo_metrics.json``. Returns the summary.
+
+    The actions are a persistent random walk (a random direction at 10 px/step, redrawn every 25 steps
+    and after every collision): i.i.d. uniform actions would jitter in place and show almost nothing.
+    """
     import gymnasium as gym
     from PIL import Image
 
@@ -36,8 +41,14 @@ def run_demo(out_dir: Path = DEFAULT_OUT, seed: int = 0, steps: int = 300) -> di
     env.reset(seed=seed)
     total_reward, rmse, nll, ent = 0.0, [], [], []
     n_steps = 0
+    heading = rng.uniform(-math.pi, math.pi)
     while True:
-        _, reward, terminated, truncated, info = env.step(rng.uniform(-10, 10, size=2).astype(np.float32))
+        if n_steps % 25 == 0:
+            heading = rng.uniform(-math.pi, math.pi)
+        action = np.array([10 * math.cos(heading), 10 * math.sin(heading)], dtype=np.float32)
+        _, reward, terminated, truncated, info = env.step(action)
+        if info["collided"]:
+            heading = rng.uniform(-math.pi, math.pi)
         n_steps += 1
         total_reward += float(reward)
         m = info["metrics"]

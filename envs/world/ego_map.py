@@ -78,10 +78,12 @@ def build_ego_map(
     np.greater(free, known, out=planes[1], casting="unsafe")
     np.logical_and(state.fov_padded.reshape(-1).take(idx), free, out=planes[3], casting="unsafe")
     scale = visit_scale(state.visit_hist, params.visit_percentile)
-    # Quantised in float64 so the level k = floor(255 * visits / scale) does not depend on float32 rounding.
-    v = state.visits_padded.reshape(-1).take(idx) * (255.0 / scale)
-    v *= free
-    np.minimum(v, 255.0, out=v)
-    np.floor(v, out=v)
-    np.divide(v.astype(np.float32), _QUANT, out=planes[2])
+    # A lookup table over all visit counts (the histogram covers them): level k = min(255, floor(255 v /
+    # scale)) in float64, so it does not depend on float32 rounding, then k / 255 as float32.
+    levels = np.arange(state.visit_hist.size) * (255.0 / scale)
+    np.minimum(levels, 255.0, out=levels)
+    np.floor(levels, out=levels)
+    lut = levels.astype(np.float32)
+    lut /= _QUANT
+    np.multiply(lut.take(state.visits_padded.reshape(-1).take(idx)), free, out=planes[2])
     return out

@@ -8,6 +8,10 @@ also keeps the wall layout spatially explicit for the Q-values. The reference DQ
 (Conv k4 s3 / k3 s2 over the 128 x 128 map).
 Targets: the matt_diff ``TargetEncoder`` itself (agent-frame slot features, masked set attention, mean
 pooling), smaller; the reference DQN fed the raw global pose and slots instead.
+Heading: (cos theta, sin theta) go to the Q-head directly. The 16 actions are world-frame displacements
+while the map and the target features are agent-frame, so without the heading the network cannot tell
+which action drives into the wall it sees (a first 40k-step run without it hit a wall within ~20 steps
+in every evaluation episode). Absolute x, y are left out: they do not transfer between maps.
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import Tensor, nn
 
 from lerobot_matt.policies.matt_diff.encoders.target_encoder import TargetEncoder, TargetEncoderConfig
+
+HEADING_FEATURES = 2  # cos theta, sin theta
 
 
 class TrackingFeaturesExtractor(BaseFeaturesExtractor):
@@ -32,7 +38,7 @@ class TrackingFeaturesExtractor(BaseFeaturesExtractor):
         if map_embed_dim < 1:
             raise ValueError(f"map_embed_dim must be >= 1, got {map_embed_dim}")
         target_cfg = target_encoder or TargetEncoderConfig(dim=128, n_layers=1, ff_dim=256, dropout=0.0)
-        super().__init__(observation_space, features_dim=map_embed_dim + target_cfg.dim)
+        super().__init__(observation_space, features_dim=map_embed_dim + target_cfg.dim + HEADING_FEATURES)
         ego_space = observation_space.spaces["ego_map"]
         assert ego_space.shape is not None
         channels = ego_space.shape[0]
@@ -59,4 +65,5 @@ class TrackingFeaturesExtractor(BaseFeaturesExtractor):
         z_targets = self.target_encoder(
             observations["targets"], observations["target_mask"], observations["agent_pos"]
         )
-        return torch.cat([z_map, z_targets], dim=-1)
+        theta = observations["agent_pos"][:, 2:3]
+        return torch.cat([z_map, z_targets, torch.cos(theta), torch.sin(theta)], dim=-1)

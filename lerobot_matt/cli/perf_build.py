@@ -4,11 +4,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import shutil
 import statistics
 import tempfile
 from pathlib import Path
 from typing import Any
+
+
+def _cpu(usage: resource.struct_rusage) -> float:
+    return usage.ru_utime + usage.ru_stime
 
 
 def _ints(value: str) -> list[int]:
@@ -33,6 +39,7 @@ def register(subparsers: Any) -> None:
         "--repeats", type=int, default=3, help="runs per worker count; median reported (default 3)"
     )
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--cores", type=int, default=os.cpu_count() or 1, help="cores for the CPU-bound ceiling")
     p.add_argument(
         "--compare-storage",
         action="store_true",
@@ -64,14 +71,22 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                     seed=args.seed + rep,
                     source=args.source,
                 )
+                self_before = resource.getrusage(resource.RUSAGE_SELF)
+                children_before = resource.getrusage(resource.RUSAGE_CHILDREN)
                 summary = build_dataset(config, progress=False)
+                writer_cpu = _cpu(resource.getrusage(resource.RUSAGE_SELF)) - _cpu(self_before)
+                worker_cpu = _cpu(resource.getrusage(resource.RUSAGE_CHILDREN)) - _cpu(children_before)
+                frames = max(summary.frames, 1)
                 runs[workers].append(
                     {
                         "frames": summary.frames,
                         "seconds": summary.seconds,
                         "frames_per_s": summary.frames_per_s,
                         "frames_per_s_per_worker": summary.frames_per_s / workers,
-                        "bytes_per_frame": summary.bytes_on_disk / max(summary.frames, 1),
+                        "bytes_per_frame": summary.bytes_on_disk / frames,
+                        # CPU time is much less sensitive to other jobs on the machine than wall time.
+                        "worker_cpu_ms_per_frame": 1e3 * worker_cpu / frames,
+                        "writer_cpu_ms_per_frame": 1e3 * writer_cpu / frames,
                     }
                 )
                 shutil.rmtree(root, ignore_errors=True)
@@ -82,8 +97,23 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     for workers, rows in runs.items():
         per[str(workers)] = {
             key: statistics.median(r[key] for r in rows)
-            for key in ("frames_per_s", "frames_per_s_per_worker", "bytes_per_frame", "seconds")
+            for key in (
+                "frames_per_s",
+                "frames_per_s_per_worker",
+                "bytes_per_frame",
+                "seconds",
+                "worker_cpu_ms_per_frame",
+                "writer_cpu_ms_per_frame",
+            )
         } | {"runs": rows}
+        cpu = per[str(workers)]
+        cpu["cpu_bound_frames_per_s_per_worker"] = 1e3 / cpu["worker_cpu_ms_per_frame"]
+        # Ceiling on an otherwise idle machine with `cores` cores: workers and writer share them.
+        cpu["cpu_bound_frames_per_s"] = min(
+            workers * 1e3 / cpu["worker_cpu_ms_per_frame"],
+            1e3 / cpu["writer_cpu_ms_per_frame"],
+            args.cores * 1e3 / (cpu["worker_cpu_ms_per_frame"] + cpu["writer_cpu_ms_per_frame"]),
+        )
     result["workers"] = per
     if 1 in runs and len(runs) > 1:
         base = per["1"]["frames_per_s"]
@@ -131,7 +161,9 @@ def run(args: argparse.Namespace) -> int:
             print(
                 f"{workers} worker(s): {row['frames_per_s']:.0f} frames/s "
                 f"({row['frames_per_s_per_worker']:.0f} per worker), "
-                f"{row['bytes_per_frame'] / 1e3:.2f} KB/frame"
+                f"{row['bytes_per_frame'] / 1e3:.2f} KB/frame; CPU ms/frame: worker "
+                f"{row['worker_cpu_ms_per_frame']:.2f}, writer {row['writer_cpu_ms_per_frame']:.2f}; "
+                f"CPU-bound ceiling {row['cpu_bound_frames_per_s']:.0f} frames/s"
             )
         for workers, ratio in result.get("scaling", {}).items():
             print(f"scaling 1 -> {workers} workers: x{ratio:.2f}")

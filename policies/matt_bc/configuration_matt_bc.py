@@ -42,6 +42,9 @@ class MattBcConfig(PreTrainedConfig):
     ``n_action_steps`` of them executed before re-planning.
     Encoders: ``use_map_encoder``, ``map_*``, ``target_*``, ``sigma_bar_px``, ``cond_dim`` exactly as in
     ``MattDiffConfig``. Head: ``head_hidden_dims`` (GELU MLP from T_o * cond_dim to horizon * 2).
+    ``heading_input`` appends (cos theta, sin theta) of every frame to its embedding: actions are
+    world-frame (dx, dy) while the encodings are agent-frame, so without it the heading is unobservable
+    whenever no target is detected. Off by default, i.e. the paper's inputs, the same as matt_diff.
     ``unnormalized_keys`` bypass the normaliser (mask, ego map, and the pose/beliefs that the encoders make
     egocentric themselves); actions are min-max normalised to [-1, 1] and the MSE is taken there.
     Optimiser: AdamW with a cosine schedule and warm-up (as matt_diff's LeRobot schedule).
@@ -85,6 +88,7 @@ class MattBcConfig(PreTrainedConfig):
     # Fusion and head.
     cond_dim: int = 64
     head_hidden_dims: tuple[int, ...] = (256, 256)
+    heading_input: bool = False
 
     unnormalized_keys: tuple[str, ...] = (OBS_STATE, OBS_TARGETS, OBS_TARGET_MASK, OBS_EGO_MAP)
 

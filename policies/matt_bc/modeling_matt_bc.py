@@ -56,8 +56,9 @@ class MattBcPolicy(PreTrainedPolicy):
         frame_cfg = config.frame_encoder_config()
         self.frame_encoder = FrameEncoder(frame_cfg)
         action_dim = config.action_dim
+        step_dim = frame_cfg.cond_dim + (2 if config.heading_input else 0)
         self.head = _mlp(
-            (config.n_obs_steps * frame_cfg.cond_dim, *config.head_hidden_dims, config.horizon * action_dim)
+            (config.n_obs_steps * step_dim, *config.head_hidden_dims, config.horizon * action_dim)
         )
         self._queues: dict[str, deque[Tensor]] = {}
         self.reset()
@@ -150,11 +151,17 @@ class MattBcPolicy(PreTrainedPolicy):
                 raise ValueError(f"MattBc batch '{key}' has shape {got}, expected {want}")
 
     def encode_frames(self, batch: dict[str, Tensor]) -> Tensor:
-        """Single frames: state (N, 3), targets (N, K, 5), mask (N, K), ego_map (N, 4, S, S) -> c (N, D)."""
+        """Single frames: state (N, 3), targets (N, K, 5), mask (N, K), ego_map (N, 4, S, S) -> c (N, D)
+        (D = cond_dim, + 2 with ``heading_input``)."""
         # The dataset stores the ego map as uint8 codes (LeRobot hands them over as int64); the env gives
         # float32. decode_ego_map maps codes to the env's exact values and passes floats through.
         ego = decode_ego_map(batch[OBS_EGO_MAP]) if self.config.use_map_encoder else None
-        return self.frame_encoder(ego, batch[OBS_TARGETS], batch[OBS_TARGET_MASK], batch[OBS_STATE])
+        pose = batch[OBS_STATE]
+        cond = self.frame_encoder(ego, batch[OBS_TARGETS], batch[OBS_TARGET_MASK], pose)
+        if self.config.heading_input:
+            theta = pose[:, 2:3]
+            cond = torch.cat([cond, torch.cos(theta), torch.sin(theta)], dim=-1)
+        return cond
 
     def _encode_window(self, batch: dict[str, Tensor]) -> Tensor:
         """Windows (B, T_o, ...) -> per-step embeddings (B, T_o, D)."""

@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections import deque
 
 import torch
-from einops import rearrange
+from einops import rearrange, repeat
 from lerobot.policies.diffusion.modeling_diffusion import (
     DiffusionConditionalUnet1d,
     DiffusionModel,
@@ -170,11 +170,7 @@ class MattDiffPolicy(DiffusionPolicy):
         if state is not None and state.ndim == 2:
             self.diffusion.check_batch(batch, with_time=False)
             t = self.config.n_obs_steps
-            return {
-                k: v.unsqueeze(1).expand(v.shape[0], t, *v.shape[1:])
-                for k, v in batch.items()
-                if isinstance(v, Tensor)
-            }
+            return {k: repeat(v, "b ... -> b t ...", t=t) for k, v in batch.items() if isinstance(v, Tensor)}
         return batch
 
     @torch.no_grad()

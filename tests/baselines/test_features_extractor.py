@@ -41,9 +41,23 @@ def _extractor() -> TrackingFeaturesExtractor:
 
 def test_output_shape_and_width() -> None:
     ext = _extractor()
-    assert ext.features_dim == 48
+    assert ext.features_dim == 32 + 16 + 2
     out = ext(_batch(0))
-    assert out.shape == (3, 48) and torch.isfinite(out).all()
+    assert out.shape == (3, 50) and torch.isfinite(out).all()
+
+
+def test_heading_reaches_the_features() -> None:
+    # World-frame actions need the heading: the same egocentric inputs at another theta must differ.
+    ext = _extractor()
+    batch = {**_batch(2), "target_mask": torch.zeros(3, K)}  # nothing detected: no pose via the targets
+    turned = {**batch, "agent_pos": batch["agent_pos"] + torch.tensor([0.0, 0.0, 1.0])}
+    a, b = ext(batch), ext(turned)
+    torch.testing.assert_close(a[:, :-2], b[:, :-2])
+    torch.testing.assert_close(
+        b[:, -2:],
+        torch.cat([torch.cos(turned["agent_pos"][:, 2:]), torch.sin(turned["agent_pos"][:, 2:])], -1),
+    )
+    assert not torch.allclose(a, b)
 
 
 def test_slot_order_and_masked_slots_do_not_matter() -> None:

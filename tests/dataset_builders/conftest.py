@@ -20,8 +20,11 @@ MAPS_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "maps"
 
 
 @pytest.fixture(autouse=True)
-def _arrow_cache_in_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def _arrow_cache_in_tmp(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
     # Dataset.from_parquet converts to Arrow files in the datasets cache: keep them out of $HOME.
+    if "experts" in request.node.path.parts:  # the experts' tests (another owner) write no datasets
+        return
+    tmp_path: Path = request.getfixturevalue("tmp_path")
     monkeypatch.setattr(datasets.config, "HF_DATASETS_CACHE", tmp_path / "hf_datasets_cache")
     monkeypatch.setenv("HF_LEROBOT_HOME", str(tmp_path / "hf_lerobot_home"))
 

@@ -137,3 +137,25 @@ def test_summary_counts(built: Callable[..., BuildConfig], make_config) -> None:
     assert summary.bytes_on_disk > 0
     assert "frames/s" in summary.format()
     assert episode_lengths(summary.root) == [5] * 6
+
+
+def test_resume_after_a_kill_before_the_first_commit_starts_over(make_config) -> None:
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_matt.dataset_builders.features import dataset_features
+
+    config = make_config("early", episodes=2, max_steps=4)
+    LeRobotDataset.create(  # what a build killed right after LeRobot's create() leaves behind
+        config.repo_id, fps=10, features=dataset_features(6), root=config.root, use_videos=False
+    )
+    summary = build_dataset(make_config("early", episodes=2, max_steps=4, resume=True), progress=False)
+    assert summary.episodes == 2 and load(config.root).meta.total_episodes == 2
+
+
+def test_resume_into_a_foreign_folder_refuses(make_config, tmp_path) -> None:
+    root = tmp_path / "foreign"
+    root.mkdir()
+    (root / "notes.txt").write_text("not a dataset")
+    with pytest.raises(BuildStateError, match="no interrupted build"):
+        build_dataset(make_config("foreign", resume=True), progress=False)
+    assert (root / "notes.txt").read_text() == "not a dataset"

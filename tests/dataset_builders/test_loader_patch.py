@@ -73,3 +73,14 @@ def test_samples_without_delta_timestamps_are_unchanged(built: Callable[..., Bui
     ds = load(config.root)
     for i, item in enumerate(expected):
         _assert_identical(item, ds[i])
+
+
+def test_patched_tensors_are_writable_copies(built: Callable[..., BuildConfig]) -> None:
+    config = built(episodes=1, max_steps=8)
+    ds = load(config.root, delta_timestamps=training_delta_timestamps())
+    first = ds[7]
+    first[ACTION].add_(1.0)  # must not touch the dataset's (memory-mapped) buffers
+    first["observation.state"].zero_()
+    again = ds[7]
+    assert not torch.equal(first[ACTION], again[ACTION])
+    assert again["observation.state"].abs().sum() > 0

@@ -17,6 +17,11 @@ SMALL_PLAN = FloorPlanParams(min_side=300, max_side=380, outer_wall_px=10, min_r
 
 
 @pytest.fixture
+def small_plan() -> FloorPlanParams:
+    return SMALL_PLAN
+
+
+@pytest.fixture
 def shared_maps() -> Path:
     if not (SHARED_MAPS / "evaluation_map.png").is_file():
         pytest.skip(f"the paper maps are not available at {SHARED_MAPS}")

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,10 +34,11 @@ REFERENCE_SPAWNS = {
 }
 
 
-@pytest.fixture(scope="module")
-def reference_env(request):
-    from .conftest import SHARED_MAPS
+SHARED_MAPS = Path(__file__).resolve().parents[2] / ".." / "shared" / "maps"
 
+
+@pytest.fixture(scope="module")
+def reference_env():
     path = SHARED_MAPS / "evaluation_map.png"
     if not path.is_file():
         pytest.skip(f"the paper maps are not available at {SHARED_MAPS}")

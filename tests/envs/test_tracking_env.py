@@ -14,8 +14,6 @@ import lerobot_matt  # noqa: F401  (registers the env id)
 from lerobot_matt.envs.tracking_env import TrackingEnv
 from lerobot_matt.envs.world import FovParams, OccupancyMap, TargetParams, WorldParams
 
-from .conftest import SMALL_PLAN
-
 GYM_ID = "lerobot_matt/Tracking-v0"
 # gymnasium recommends a [-1, 1] action box; the contract's action is a displacement in px (+-10).
 _ACTION_BOX_ADVICE = "For Box action spaces, we recommend using a symmetric and normalized space"
@@ -45,8 +43,8 @@ def _equal(a, b) -> bool:
     return a == b
 
 
-def test_gym_make_and_observation_contract() -> None:
-    env = gym.make(GYM_ID, map="procedural:3", floor_plan=SMALL_PLAN)
+def test_gym_make_and_observation_contract(small_plan) -> None:
+    env = gym.make(GYM_ID, map="procedural:3", floor_plan=small_plan)
     obs, info = env.reset(seed=0)
     k = 6
     expected = {"agent_pos": (3,), "targets": (k, 5), "target_mask": (k,), "ego_map": (4, 128, 128)}
@@ -97,8 +95,8 @@ def test_detected_slots_carry_the_belief_and_the_reward(make_env, make_box_map) 
     assert info["metrics"]["n_detected"] == 1 and info["detected_now"][0]
 
 
-def test_check_env_passes_without_other_warnings() -> None:
-    env = gym.make(GYM_ID, map="procedural:3", floor_plan=SMALL_PLAN, render_mode="rgb_array")
+def test_check_env_passes_without_other_warnings(small_plan) -> None:
+    env = gym.make(GYM_ID, map="procedural:3", floor_plan=small_plan, render_mode="rgb_array")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
@@ -115,8 +113,8 @@ def test_same_seed_bit_identical_rollouts(make_env) -> None:
     assert not _equal(a[0], c[0])
 
 
-def test_fresh_procedural_map_per_episode() -> None:
-    env = TrackingEnv(map="procedural", floor_plan=SMALL_PLAN)
+def test_fresh_procedural_map_per_episode(small_plan) -> None:
+    env = TrackingEnv(map="procedural", floor_plan=small_plan)
     env.reset(seed=1)
     m1 = env.occupancy.free
     env.reset(seed=2)
@@ -139,8 +137,8 @@ def test_env_pickles_mid_episode(make_env) -> None:
 
 
 @pytest.mark.parametrize("vector", ["sync", "async"])
-def test_vector_envs(vector: str) -> None:
-    fns = [lambda: gym.make(GYM_ID, map="procedural:3", floor_plan=SMALL_PLAN) for _ in range(2)]
+def test_vector_envs(vector: str, small_plan) -> None:
+    fns = [lambda: gym.make(GYM_ID, map="procedural:3", floor_plan=small_plan) for _ in range(2)]
     venv = gym.vector.SyncVectorEnv(fns) if vector == "sync" else gym.vector.AsyncVectorEnv(fns)
     try:
         obs, _ = venv.reset(seed=[0, 1])

@@ -143,3 +143,13 @@ def test_save_load_round_trip_gives_identical_actions(
     assert isinstance(loaded.config, MattBcConfig) and loaded.config.horizon == cfg.horizon
     assert loaded.config.input_features[OBS_TARGETS].shape == (6, 5)
     assert OBS_STATE in loaded.config.unnormalized_keys
+
+
+@pytest.mark.parametrize("heading_input", [False, True])
+def test_heading_input(make_config: Make, make_frame: Frame, heading_input: bool) -> None:
+    policy = build(make_config(heading_input=heading_input))
+    frame = {**make_frame(batch=2), OBS_TARGET_MASK: torch.zeros(2, 6)}  # nothing detected
+    turned = {**frame, OBS_STATE: frame[OBS_STATE] + torch.tensor([0.0, 0.0, 1.0])}
+    same = torch.allclose(policy.predict_action_chunk(frame), policy.predict_action_chunk(turned))
+    # Without the flag the heading is invisible when no target is detected (the paper's inputs).
+    assert same is not heading_input
