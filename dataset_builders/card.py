@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from huggingface_hub import DatasetCard
-from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
+from lerobot.datasets.io_utils import load_info
 from lerobot.datasets.utils import create_lerobot_dataset_card
 
 from lerobot_matt.dataset_builders.features import EXPERT_TASKS
@@ -54,10 +54,9 @@ def card_description(build_meta: dict[str, Any]) -> str:
 
 def make_card(root: Path, repo_id: str, build_meta: dict[str, Any]) -> DatasetCard:
     """The card LeRobot's ``push_to_hub`` publishes (same template, our description)."""
-    meta = LeRobotDatasetMetadata(repo_id, root=root)
     return create_lerobot_dataset_card(
         tags=CARD_TAGS,
-        dataset_info=meta.info,
+        dataset_info=load_info(root),  # just meta/info.json: LeRobotDatasetMetadata would load every episode
         license=LICENSE,
         repo_id=repo_id,
         dataset_description=card_description(build_meta),

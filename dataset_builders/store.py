@@ -195,6 +195,12 @@ class DatasetStore:
             )
         if state["repo_id"] != repo_id:
             raise BuildStateError(f"--resume: {root} holds {state['repo_id']!r}, not --repo-id {repo_id!r}")
+        code = {"versions": build_meta.get("versions"), "git": build_meta.get("git")}
+        if state.get("code") not in (None, code):
+            # Same recipe, other code: the episodes after the resume may differ from a rebuild's.
+            logger.warning(
+                "resuming %s with other code than it was started with: %s -> %s", root, state["code"], code
+            )
         checkpoint = root / STATE_DIR / _CHECKPOINT
         cls._rollback(root, state, checkpoint)
         prune_journal(journal_dir(root), below=state["committed_episodes"], temporaries=True)
@@ -344,6 +350,7 @@ class DatasetStore:
             "repo_id": self.repo_id,
             "recipe": self.build_meta["recipe"],
             "committed_episodes": self.n_episodes,
+            "code": {"versions": self.build_meta.get("versions"), "git": self.build_meta.get("git")},
             "files": _append_only_files(self.root) if dataset_finalized else {},
         }
         for path in (*(self.root / d for d in _APPEND_ONLY), self.root / "meta"):

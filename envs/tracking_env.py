@@ -59,8 +59,10 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     inside the field of view. Units are pixels of the map (one grid cell = one pixel) and radians.
 
     ## Action Space
-    `Box(-10, 10, (2,), float32)`: the commanded displacement (dx, dy) in px, clipped to +-10 per axis
-    (``max_step``). x points right and y down (image coordinates). NaN or inf raise ``ValueError``.
+    `Box(-1, 1, (2,), float32)`: the commanded displacement (dx, dy) as a fraction of ``max_step``
+    (10 px by default), i.e. ``action * max_step`` px per axis, clipped to [-1, 1] first. x points right
+    and y down (image coordinates). NaN or inf raise ``ValueError``. (The world model works in px; the
+    normalised box is what gymnasium's ``check_env`` and RL libraries expect.)
 
     ## Observation Space
     A `Dict` with K = ``n_slots`` target slots (default 6):
@@ -162,9 +164,7 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.max_episode_steps = max_episode_steps
         k = params.n_slots
         self.observation_space = _obs_space(k, params.ego.size)  # type: ignore[assignment]
-        self.action_space = spaces.Box(
-            -params.agent.max_step, params.agent.max_step, shape=(2,), dtype=np.float32
-        )
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         sb2 = params.kalman.sigma_bar_px**2
         self._undetected = np.array([0.0, 0.0, sb2, 0.0, sb2], dtype=np.float32)
         self._state: WorldState | None = None
@@ -227,7 +227,9 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise ValueError(f"action must have shape (2,), got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a.tolist()!r}")
-        result = step_world(self._state, a, self.occupancy, self.params)
+        # The world model is in px; the action is the fraction of max_step (see Action Space).
+        displacement = np.clip(a, -1.0, 1.0) * self.params.agent.max_step
+        result = step_world(self._state, displacement, self.occupancy, self.params)
         self._terminated = result.terminated
         limit = self.max_episode_steps
         truncated = limit is not None and not result.terminated and self._state.step >= limit

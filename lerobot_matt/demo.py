@@ -45,7 +45,7 @@ def run_demo(out_dir: Path = DEFAULT_OUT, seed: int = 0, steps: int = 300) -> di
     while True:
         if n_steps % 25 == 0:
             heading = rng.uniform(-math.pi, math.pi)
-        action = np.array([10 * math.cos(heading), 10 * math.sin(heading)], dtype=np.float32)
+        action = np.array([math.cos(heading), math.sin(heading)], dtype=np.float32)  # full speed
         _, reward, terminated, truncated, info = env.step(action)
         if info["collided"]:
             heading = rng.uniform(-math.pi, math.pi)

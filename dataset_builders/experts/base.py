@@ -52,6 +52,7 @@ class Expert(ABC):
         self.n_decisions = 0
         self.mode_counts: dict[str, int] = {EXPLORE: 0, TRACK: 0}
         self._rng = np.random.default_rng(0)
+        self._max_step_px = 10.0
 
     def reset(self, occupancy: Any, world_params: Any, rng: np.random.Generator) -> None:
         free = np.asarray(occupancy.free, dtype=bool)
@@ -67,6 +68,7 @@ class Expert(ABC):
             self._grid_key = key
         assert self.nav is not None and self.explorer is not None and self.tracker is not None
         self._rng = rng
+        self._max_step_px = float(world_params.agent.max_step)
         self.nav.reset(rng)
         for planner in self.nav._planners.values():
             planner.stats.query_ms.clear()
@@ -84,7 +86,8 @@ class Expert(ABC):
         """Reset the subclass's mode state."""
 
     def act(self, view: ExpertView) -> np.ndarray:
-        """The (dx, dy) action, float32, each axis within the follower's ``max_step``."""
+        """The env action, float32 (2,) in [-1, 1]: the (dx, dy) displacement divided by the agent's
+        ``max_step`` (the planners and the follower work in px)."""
         if self.nav is None:
             raise RuntimeError("call reset(occupancy, world_params, rng) before act()")
         t0, c0 = time.perf_counter(), time.thread_time()
@@ -92,6 +95,7 @@ class Expert(ABC):
         action = np.clip(
             np.nan_to_num(action, nan=0.0), -self.params.follower.max_step, self.params.follower.max_step
         )
+        action = action / self._max_step_px
         self.decision_s += time.perf_counter() - t0
         self.decision_cpu_s += time.thread_time() - c0
         self.n_decisions += 1

@@ -40,7 +40,9 @@ class WorldEnv:
     def step(self, action: np.ndarray) -> tuple[None, float, bool, bool, dict[str, Any]]:
         from lerobot_matt.envs.world import step_world
 
-        res = step_world(self.world_state, action, self.occupancy, self.params)
+        # Same action convention as TrackingEnv: a fraction of max_step, the world works in px.
+        displacement = np.clip(action, -1.0, 1.0) * self.params.agent.max_step
+        res = step_world(self.world_state, displacement, self.occupancy, self.params)
         return None, 0.0, bool(res.terminated), False, {"collided": bool(self.world_state.collided)}
 
 

@@ -31,7 +31,7 @@ def _env_observations(map_spec: str, n: int, seed: int) -> list[dict[str, np.nda
     rng = np.random.default_rng(seed)
     out = [obs]
     while len(out) < n:
-        obs, _, term, trunc, _ = env.step(rng.uniform(-10, 10, size=2).astype(np.float32))
+        obs, _, term, trunc, _ = env.step(rng.uniform(-1, 1, size=2).astype(np.float32))
         out.append(obs)
         if term or trunc:
             obs, _ = env.reset()

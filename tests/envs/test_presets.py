@@ -71,7 +71,7 @@ def test_reference_target_motion_follows_the_rng_protocol(reference_env) -> None
     poses = [np.array([x, y, 0.0], dtype=np.float32) for x, y in s.target_pos]
     rng_policy = np.random.default_rng(0)
     for _ in range(300):
-        reference_env.step(rng_policy.uniform(-10, 10, 2).astype(np.float32))
+        reference_env.step(rng_policy.uniform(-1, 1, 2).astype(np.float32))
         for k in range(n):
             old = poses[k].copy()
             poses[k] += rngs[k].normal(0, [0.8, 1.2, 0.0], size=3).astype(np.float32)

@@ -15,8 +15,6 @@ from lerobot_matt.envs.tracking_env import TrackingEnv
 from lerobot_matt.envs.world import FovParams, OccupancyMap, TargetParams, WorldParams
 
 GYM_ID = "lerobot_matt/Tracking-v0"
-# gymnasium recommends a [-1, 1] action box; the contract's action is a displacement in px (+-10).
-_ACTION_BOX_ADVICE = "For Box action spaces, we recommend using a symmetric and normalized space"
 
 
 def _rollout(env: gym.Env, seed: int, steps: int) -> list:
@@ -24,7 +22,7 @@ def _rollout(env: gym.Env, seed: int, steps: int) -> list:
     rng = np.random.default_rng(seed)
     out = [obs]
     for _ in range(steps):
-        obs, r, term, trunc, info = env.step(rng.uniform(-10, 10, 2).astype(np.float32))
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
         out.append((obs, r, term, info["metrics"]))
         if term or trunc:
             break
@@ -95,13 +93,13 @@ def test_detected_slots_carry_the_belief_and_the_reward(make_env, make_box_map) 
     assert info["metrics"]["n_detected"] == 1 and info["detected_now"][0]
 
 
-def test_check_env_passes_without_other_warnings(small_plan) -> None:
+def test_check_env_passes_without_warnings(small_plan) -> None:
     env = gym.make(GYM_ID, map="procedural:3", floor_plan=small_plan, render_mode="rgb_array")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
     messages = [str(w.message) for w in caught]
-    assert all(_ACTION_BOX_ADVICE in m for m in messages), messages
+    assert messages == [], messages
     env.close()
 
 
@@ -128,11 +126,11 @@ def test_env_pickles_mid_episode(make_env) -> None:
     env = make_env()
     env.reset(seed=2)
     for _ in range(10):
-        env.step(np.array([3.0, 1.0], np.float32))
+        env.step(np.array([0.3, 0.1], np.float32))
     clone = pickle.loads(pickle.dumps(env))
     for _ in range(10):
-        o1, r1, *_ = env.step(np.array([1.0, -2.0], np.float32))
-        o2, r2, *_ = clone.step(np.array([1.0, -2.0], np.float32))
+        o1, r1, *_ = env.step(np.array([0.1, -0.2], np.float32))
+        o2, r2, *_ = clone.step(np.array([0.1, -0.2], np.float32))
         assert _equal(o1, o2) and r1 == r2
 
 
@@ -153,7 +151,7 @@ def test_vector_envs(vector: str, small_plan) -> None:
 def test_render_rgb_array(make_env) -> None:
     env = make_env(render_mode="rgb_array")
     env.reset(seed=0)
-    env.step(np.array([2.0, 2.0], np.float32))
+    env.step(np.array([0.2, 0.2], np.float32))
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.shape == (env.occupancy.height, env.occupancy.width, 3)
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) >= 4  # walls, unknown, explored/FoV, agent/targets
@@ -226,7 +224,7 @@ def test_bad_constructor_arguments(make_env, tmp_path: Path) -> None:
 def test_bad_reset_leaves_the_env_untouched(make_env, make_box_map, tmp_path: Path) -> None:
     env = make_env()
     env.reset(seed=0)
-    env.step(np.array([2.0, 0.0], np.float32))
+    env.step(np.array([0.2, 0.0], np.float32))
     state, occ = env.world_state, env.occupancy
     no_free = np.zeros((50, 50), dtype=bool)
     no_free[20:23, 20:23] = True
@@ -241,4 +239,4 @@ def test_bad_reset_leaves_the_env_untouched(make_env, make_box_map, tmp_path: Pa
         with pytest.raises(ValueError, match=match):
             env.reset(seed=1, options=options)
         assert env.world_state is state and env.occupancy is occ
-    env.step(np.array([2.0, 0.0], np.float32))  # still usable
+    env.step(np.array([0.2, 0.0], np.float32))  # still usable

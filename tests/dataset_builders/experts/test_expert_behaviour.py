@@ -150,3 +150,21 @@ def test_expert_pickles_after_use(make_env) -> None:
     clone.reset(env.occupancy, env.params, np.random.default_rng(0))
     env.reset(seed=0)
     assert clone.act(ExpertView.from_world_state(env.world_state)).shape == (2,)
+
+
+@pytest.mark.parametrize("preset", ["paper", "reference"])
+def test_runs_in_the_gym_env(preset: str) -> None:
+    import gymnasium as gym
+
+    import lerobot_matt  # noqa: F401  (registers the gym id)
+
+    env = gym.make(
+        "lerobot_matt/Tracking-v0",
+        map="procedural:3",
+        preset=preset,
+        collision_mode="block",
+        disable_env_checker=True,
+    )
+    stats = run_episode(make_expert("time"), env, seed=4, steps=150, map_name="procedural:3")
+    assert stats.steps == 150 and stats.collisions == 0
+    assert stats.coverage > 0.05
