@@ -24,8 +24,9 @@ EGO_LEVELS = 255
 OBS_TARGETS = f"{OBS_PREFIX}targets"
 OBS_TARGET_MASK = f"{OBS_PREFIX}target_mask"
 OBS_EGO_MAP = f"{OBS_PREFIX}ego_map"
-NEXT_REWARD = f"next.{REWARD}"
-NEXT_DONE = f"next.{DONE}"
+# LeRobot's REWARD / DONE constants already carry the "next." prefix.
+NEXT_REWARD = REWARD
+NEXT_DONE = DONE
 TASK = "task"
 
 # Behaviour names written as the per-frame task string, keyed by expert name (docs/CONTRACT.md).

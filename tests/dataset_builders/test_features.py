@@ -39,3 +39,13 @@ def test_values_off_the_grid_are_rejected(bad: np.float32) -> None:
 def test_non_float32_is_rejected() -> None:
     with pytest.raises(ValueError, match="float32"):
         encode_ego_map(np.zeros((4, 8, 8), dtype=np.float64))
+
+
+def test_feature_keys_are_lerobots_names() -> None:
+    from lerobot.utils.constants import ACTION, DONE, OBS_STATE, REWARD
+
+    from lerobot_matt.dataset_builders.features import dataset_features
+
+    keys = set(dataset_features(6))
+    assert {OBS_STATE, ACTION, REWARD, DONE} <= keys
+    assert not any(k.startswith("next.next.") for k in keys), keys
