@@ -204,6 +204,19 @@ def fast_get_item(self: DatasetReader, idx: Any) -> dict:
     return _ORIGINAL_GET_ITEM(_ReaderProxy(self, view), idx)  # type: ignore[arg-type]
 
 
+def _rebuild_reader(cls: type, state: dict[str, Any]) -> Any:
+    """Unpickle a ``DatasetReader``; reached through this module, so unpickling applies the patch."""
+    reader = cls.__new__(cls)
+    reader.__dict__.update(state)
+    return reader
+
+
+def _reduce_reader(self: DatasetReader, protocol: int) -> tuple[Any, ...]:
+    # lerobot-train's DataLoader workers are spawned and never import the plugin: pickling the reader
+    # through _rebuild_reader makes the worker import this module (and so apply the patch) first.
+    return (_rebuild_reader, (type(self), dict(self.__dict__)))
+
+
 def apply() -> None:
     """Install the fast query (idempotent)."""
     if getattr(DatasetReader._query_hf_dataset, _PATCH_FLAG, False):
@@ -211,12 +224,15 @@ def apply() -> None:
     setattr(fast_query_hf_dataset, _PATCH_FLAG, True)
     DatasetReader._query_hf_dataset = fast_query_hf_dataset  # type: ignore[method-assign]
     DatasetReader.get_item = fast_get_item  # type: ignore[method-assign]
+    DatasetReader.__reduce_ex__ = _reduce_reader  # type: ignore[method-assign, assignment]
 
 
 def remove() -> None:
     """Restore LeRobot's original query (used by the equivalence test and the benchmark)."""
     DatasetReader._query_hf_dataset = _ORIGINAL_QUERY  # type: ignore[method-assign]
     DatasetReader.get_item = _ORIGINAL_GET_ITEM  # type: ignore[method-assign]
+    if "__reduce_ex__" in vars(DatasetReader):
+        del DatasetReader.__reduce_ex__
 
 
 def is_active() -> bool:

@@ -1,7 +1,9 @@
-"""``make demo``: one random-action episode of the tracking env on a procedural map.
+"""``make demo``: the whole pipeline on embedded defaults (procedural maps), within 20 minutes on 2 cores.
 
-Writes a rendered PNG of the last frame and a short JSON metrics summary under ``outputs/demo/`` and
-prints where they are.
+Stage 1 (here): one random-walk episode of the tracking env with a rendered PNG and a JSON metrics
+summary. Stages 2-5 (``lerobot_matt.demo_pipeline``): build an expert dataset, train ``matt_diff``
+briefly with ``lerobot-train``, evaluate it with ``lerobot-eval`` and with ``lerobot-matt evaluate`` on
+a held-out procedural map. ``--env-only`` stops after stage 1.
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -90,7 +93,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--env-only", action="store_true", help="only the env episode (stage 1)")
+    parser.add_argument("--fresh", action="store_true", help="redo stages whose outputs already exist")
     args = parser.parse_args(argv)
+    if not args.env_only:
+        print("make demo: env episode, expert dataset, lerobot-train, lerobot-eval, lerobot-matt evaluate")
+        print("(procedural maps, offline; about 10 minutes, at most 20, on 2 CPU cores)", flush=True)
+    t0 = time.perf_counter()
     summary = run_demo(args.out, seed=args.seed, steps=args.steps)
     print(f"rendered frame: {summary['render']}")
     print(f"metrics summary: {summary['metrics']}")
@@ -99,6 +108,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{summary['targets_ever_detected']}/{summary['n_targets']} targets detected, "
         f"explored {100 * summary['explored_fraction']:.1f} %"
     )
+    if args.env_only:
+        return 0
+    from lerobot_matt.demo_pipeline import DemoConfig, run_pipeline
+
+    where = run_pipeline(DemoConfig(out=args.out, seed=args.seed), fresh=args.fresh)
+    print(f"\nmake demo finished in {(time.perf_counter() - t0) / 60:.1f} min. Outputs:")
+    for name, path in where.items():
+        print(f"  {name:13s} {path}")
     return 0
 
 

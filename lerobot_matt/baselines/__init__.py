@@ -7,7 +7,8 @@ Training needs the ``dqn`` extra (stable-baselines3); it is imported only when a
 from lerobot_matt.baselines.discrete_actions import (
     ACTION_TABLE,
     DiscreteActionWrapper,
-    discrete_to_continuous,
+    discrete_to_env_action,
+    discrete_to_px,
 )
 from lerobot_matt.baselines.dqn_checkpoint import DqnPolicy, load_dqn_policy, read_checkpoint
 from lerobot_matt.baselines.dqn_config import DqnConfig
@@ -19,7 +20,8 @@ __all__ = [
     "DqnConfig",
     "DqnObservationWrapper",
     "DqnPolicy",
-    "discrete_to_continuous",
+    "discrete_to_env_action",
+    "discrete_to_px",
     "dqn_observation",
     "load_dqn_policy",
     "read_checkpoint",

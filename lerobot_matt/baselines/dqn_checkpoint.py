@@ -3,10 +3,12 @@
 A checkpoint is a directory::
 
     DIR/model.zip             stable-baselines3 ``DQN.save`` (weights, policy kwargs, hyper-parameters)
-    DIR/dqn_checkpoint.json   {"type": "dqn", "format_version", "action_table", "config", "training"}
+    DIR/dqn_checkpoint.json   {"type": "dqn", "format_version", "action_table" (px), "max_step_px",
+                               "config", "training"}
 
 ``load_dqn_policy(DIR or DIR/model.zip)`` returns a :class:`DqnPolicy` whose ``act(obs)`` maps one raw
-env observation to a ``(2,) float32`` displacement, greedily (argmax Q, no exploration); its
+env observation to a ``(2,) float32`` env action (fraction of max_step, docs/CONTRACT.md), greedily
+(argmax Q, no exploration); its
 ``reset(seed)`` / ``act(obs, env)`` also satisfy ``lerobot_matt.evaluation.methods.Method``.
 ``read_checkpoint(path)`` validates a checkpoint without loading torch or SB3 (for early input checks).
 """
@@ -20,12 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_matt.baselines.discrete_actions import ACTION_TABLE, discrete_to_continuous
+from lerobot_matt.baselines.discrete_actions import ACTION_TABLE, discrete_to_env_action, env_max_step_px
 from lerobot_matt.baselines.dqn_config import DqnConfig
 from lerobot_matt.baselines.dqn_observation import dqn_observation
 
 CHECKPOINT_TYPE = "dqn"
-FORMAT_VERSION = 1
+# 2: env actions are fractions of max_step (Box(-1, 1)); max_step_px is recorded.
+FORMAT_VERSION = 2
 MODEL_FILE = "model.zip"
 META_FILE = "dqn_checkpoint.json"
 
@@ -36,6 +39,7 @@ class DqnCheckpoint:
 
     directory: Path
     config: DqnConfig
+    max_step_px: float
     training: dict[str, Any]
 
     @property
@@ -43,12 +47,13 @@ class DqnCheckpoint:
         return self.directory / MODEL_FILE
 
 
-def write_metadata(directory: Path, config: DqnConfig, training: dict[str, Any]) -> Path:
+def write_metadata(directory: Path, config: DqnConfig, max_step_px: float, training: dict[str, Any]) -> Path:
     path = directory / META_FILE
     payload = {
         "type": CHECKPOINT_TYPE,
         "format_version": FORMAT_VERSION,
         "action_table": ACTION_TABLE.tolist(),
+        "max_step_px": float(max_step_px),
         "config": config.to_dict(),
         "training": training,
     }
@@ -84,7 +89,12 @@ def read_checkpoint(path: str | Path) -> DqnCheckpoint:
         raise ValueError(f"{meta_path}: the saved action table differs from this code's ACTION_TABLE")
     if not (directory / MODEL_FILE).is_file():
         raise FileNotFoundError(f"DQN checkpoint {directory} lacks {MODEL_FILE}")
-    return DqnCheckpoint(directory, DqnConfig.from_dict(meta["config"]), dict(meta.get("training", {})))
+    max_step = meta.get("max_step_px")
+    if not isinstance(max_step, int | float) or max_step <= 0:
+        raise ValueError(f"{meta_path}: max_step_px must be a positive number, got {max_step!r}")
+    return DqnCheckpoint(
+        directory, DqnConfig.from_dict(meta["config"]), float(max_step), dict(meta.get("training", {}))
+    )
 
 
 class DqnPolicy:
@@ -106,12 +116,13 @@ class DqnPolicy:
         return int(np.asarray(index).item())
 
     def act(self, obs: dict[str, np.ndarray], env: Any = None) -> np.ndarray:
-        """(2,) float32 displacement of the greedy action for one raw env observation.
+        """(2,) float32 env action of the greedy action for one raw env observation.
 
-        ``env`` is ignored; it is accepted so that the policy is also an evaluator ``Method``.
+        The px table is scaled by ``env``'s ``max_step`` when given (the evaluator's ``Method.act``),
+        else by the training env's, recorded in the checkpoint (10 px in both presets).
         """
-        del env
-        return discrete_to_continuous(self.action_index(obs))
+        max_step = env_max_step_px(env) if env is not None else self.checkpoint.max_step_px
+        return discrete_to_env_action(self.action_index(obs), max_step)
 
 
 def load_dqn_policy(path: str | Path, device: str = "cpu") -> DqnPolicy:

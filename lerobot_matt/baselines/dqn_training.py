@@ -23,6 +23,7 @@ from lerobot_matt.baselines.dqn_checkpoint import MODEL_FILE, write_metadata
 from lerobot_matt.baselines.dqn_config import DqnConfig
 from lerobot_matt.baselines.dqn_env import make_dqn_env
 from lerobot_matt.baselines.features_extractor import TrackingFeaturesExtractor
+from lerobot_matt.envs.presets import make_params
 from lerobot_matt.policies.matt_diff.encoders import TargetEncoderConfig
 
 
@@ -158,7 +159,7 @@ def train_dqn(config: DqnConfig, out_dir: str | Path, progress: bool = True) -> 
         "mean_episode_reward_last_100": mean_reward,
         "torch_threads": torch.get_num_threads(),
     }
-    write_metadata(out, config, training)
+    write_metadata(out, config, make_params(config.env_preset).agent.max_step, training)
     if interrupted:
         raise KeyboardInterrupt
     return DqnTrainResult(out, done, wall, done / wall if wall > 0 else 0.0, callback.episodes, mean_reward)

@@ -9,7 +9,9 @@ from lerobot_matt.baselines.discrete_actions import (
     ACTION_COMPONENTS,
     ACTION_TABLE,
     DiscreteActionWrapper,
-    discrete_to_continuous,
+    discrete_to_env_action,
+    discrete_to_px,
+    env_max_step_px,
 )
 
 
@@ -24,15 +26,19 @@ def test_action_table_is_the_papers_sixteen_actions() -> None:
 
 
 def test_index_mapping_and_bad_indices() -> None:
-    assert discrete_to_continuous(0).tolist() == [-10.0, -10.0]
-    assert discrete_to_continuous(np.int64(6)).tolist() == [-5.0, 5.0]
-    assert discrete_to_continuous(15).tolist() == [10.0, 10.0]
-    out = discrete_to_continuous(3)
+    assert discrete_to_px(0).tolist() == [-10.0, -10.0]
+    assert discrete_to_px(np.int64(6)).tolist() == [-5.0, 5.0]
+    assert discrete_to_px(15).tolist() == [10.0, 10.0]
+    out = discrete_to_px(3)
     out[0] = 99.0  # a copy, the table is untouched
     assert ACTION_TABLE[3, 0] == -10.0
+    assert discrete_to_env_action(6, 10.0).tolist() == [-0.5, 0.5]  # fraction of max_step
+    assert discrete_to_env_action(15, 20.0).tolist() == [0.5, 0.5]
+    with pytest.raises(ValueError, match="clipped"):
+        discrete_to_env_action(0, 5.0)
     for bad in (-1, 16):
         with pytest.raises(ValueError, match="action index"):
-            discrete_to_continuous(bad)
+            discrete_to_px(bad)
 
 
 def test_wrapper_rejects_a_non_matching_action_space(make_env: Callable[..., gym.Env]) -> None:
@@ -40,7 +46,7 @@ def test_wrapper_rejects_a_non_matching_action_space(make_env: Callable[..., gym
     small = gym.wrappers.TransformAction(
         env, lambda a: a, action_space=spaces.Box(-4.0, 4.0, shape=(2,), dtype=np.float32)
     )
-    with pytest.raises(ValueError, match="action table"):
+    with pytest.raises(ValueError, match="normalised"):
         DiscreteActionWrapper(small)
 
 
@@ -48,6 +54,8 @@ def test_wrapper_steps_like_the_continuous_env_and_keeps_its_reward(make_env: Ca
     wrapped = DiscreteActionWrapper(make_env())
     plain = make_env()
     assert wrapped.action_space == spaces.Discrete(16)
+    max_step = env_max_step_px(plain)
+    assert max_step == 10.0
     obs_w, _ = wrapped.reset(seed=11)
     obs_p, _ = plain.reset(seed=11)
     rng = np.random.default_rng(0)
@@ -55,7 +63,7 @@ def test_wrapper_steps_like_the_continuous_env_and_keeps_its_reward(make_env: Ca
     for _ in range(60):
         index = int(rng.integers(16))
         obs_w, r_w, term_w, trunc_w, info = wrapped.step(index)
-        obs_p, r_p, term_p, trunc_p, _ = plain.step(ACTION_TABLE[index])
+        obs_p, r_p, term_p, trunc_p, _ = plain.step(ACTION_TABLE[index] / max_step)
         assert r_w == r_p and term_w == term_p and trunc_w == trunc_p
         for key in obs_p:
             np.testing.assert_array_equal(obs_w[key], obs_p[key])

@@ -42,7 +42,7 @@ def test_wrapper_observations_lie_in_its_space(make_env: Callable[..., gym.Env])
     obs, _ = env.reset(seed=3)
     for _ in range(5):
         assert env.observation_space.contains(obs)
-        obs, *_ = env.step(np.array([5.0, 5.0], np.float32))
+        obs, *_ = env.step(np.array([0.5, 0.5], np.float32))
     raw = env.unwrapped._observation()  # the same step's raw observation
     np.testing.assert_array_equal(obs["ego_map"], pool_ego_map(raw["ego_map"], 2))
     np.testing.assert_array_equal(obs["targets"], raw["targets"])

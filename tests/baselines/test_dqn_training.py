@@ -23,7 +23,7 @@ def _observations(make_env: Callable[..., gym.Env], n: int = 25) -> list[dict[st
     out = [obs]
     rng = np.random.default_rng(1)
     for _ in range(n - 1):
-        obs, _, term, trunc, _ = env.step(ACTION_TABLE[int(rng.integers(16))])
+        obs, _, term, trunc, _ = env.step(ACTION_TABLE[int(rng.integers(16))] / 10.0)
         out.append(obs)
         if term or trunc:
             obs, _ = env.reset()
@@ -36,7 +36,7 @@ def test_training_writes_a_checkpoint_with_metadata(trained_checkpoint: Path) ->
     assert meta["type"] == "dqn" and meta["config"]["maps"] == ["procedural:3", "procedural:4"]
     assert 300 <= meta["training"]["timesteps_done"] < 310 and meta["training"]["env_steps_per_s"] > 0
     ckpt = read_checkpoint(trained_checkpoint / MODEL_FILE)  # the zip path works too
-    assert ckpt.directory == trained_checkpoint and ckpt.config.seed == 7
+    assert ckpt.directory == trained_checkpoint and ckpt.config.seed == 7 and ckpt.max_step_px == 10.0
 
 
 def test_loaded_policy_is_deterministic_and_matches_the_saved_model(
@@ -53,8 +53,8 @@ def test_loaded_policy_is_deterministic_and_matches_the_saved_model(
         np.testing.assert_array_equal(action, again.act(obs))
         np.testing.assert_array_equal(action, policy.act(obs))
         index, _ = raw.predict(dqn_observation(obs, 2), deterministic=True)
-        np.testing.assert_array_equal(action, ACTION_TABLE[int(index)])
-    assert any(a.tolist() in ACTION_TABLE.tolist() for a in actions)
+        np.testing.assert_array_equal(action, ACTION_TABLE[int(index)] / np.float32(10.0))
+    assert all(np.abs(a).max() <= 1.0 for a in actions)  # env actions, fractions of max_step
 
 
 def test_loaded_policy_is_an_evaluator_method(
@@ -113,4 +113,7 @@ def test_bad_checkpoints_name_the_culprit(tmp_path: Path, trained_checkpoint: Pa
     (other / META_FILE).write_text(json.dumps({**meta, "action_table": ACTION_TABLE[::-1].tolist()}))
     (other / MODEL_FILE).write_bytes(b"")
     with pytest.raises(ValueError, match="action table"):
+        read_checkpoint(other)
+    (other / META_FILE).write_text(json.dumps({**meta, "format_version": 1}))
+    with pytest.raises(ValueError, match="format_version"):
         read_checkpoint(other)

@@ -159,3 +159,8 @@ def test_resume_into_a_foreign_folder_refuses(make_config, tmp_path) -> None:
     with pytest.raises(BuildStateError, match="no interrupted build"):
         build_dataset(make_config("foreign", resume=True), progress=False)
     assert (root / "notes.txt").read_text() == "not a dataset"
+
+
+def test_resume_on_a_missing_folder_builds_from_scratch(make_config) -> None:
+    summary = build_dataset(make_config("fresh", episodes=2, max_steps=3, resume=True), progress=False)
+    assert summary.new_episodes == 2 and load(summary.root).meta.total_episodes == 2

@@ -84,3 +84,25 @@ def test_patched_tensors_are_writable_copies(built: Callable[..., BuildConfig]) 
     again = ds[7]
     assert not torch.equal(first[ACTION], again[ACTION])
     assert again["observation.state"].abs().sum() > 0
+
+
+def test_patch_reaches_spawned_workers_that_never_import_the_plugin(
+    built: Callable[..., BuildConfig], tmp_path
+) -> None:
+    import pickle
+    import subprocess
+    import sys
+
+    config = built(episodes=1, max_steps=8)
+    ds = load(config.root, delta_timestamps=training_delta_timestamps())
+    blob = tmp_path / "dataset.pkl"
+    blob.write_bytes(pickle.dumps(ds))
+    # What a spawned DataLoader worker does: unpickle the dataset in a fresh interpreter.
+    probe = (
+        "import pickle, sys; from lerobot.datasets.dataset_reader import DatasetReader; "
+        f"ds = pickle.loads(open({str(blob)!r}, 'rb').read()); "
+        "print(getattr(DatasetReader._query_hf_dataset, '_lerobot_matt_fast_query', False), len(ds))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-2:] == ["True", str(len(ds))]

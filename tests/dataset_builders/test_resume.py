@@ -23,7 +23,7 @@ from .conftest import REPO_ID, assert_same_frames, load
 
 pytestmark = pytest.mark.slow
 
-EPISODES, STEPS, EVERY = 10, 40, 3
+EPISODES, STEPS, EVERY = 16, 40, 3
 
 
 def _start(root: Path, tmp_path: Path) -> subprocess.Popen:
@@ -39,12 +39,22 @@ def _start(root: Path, tmp_path: Path) -> subprocess.Popen:
     )
 
 
-def _committed(root: Path) -> int:
+def _state(root: Path) -> dict:
     path = root / STATE_DIR / "checkpoint" / "state.json"
     try:
-        return int(json.loads(path.read_text())["committed_episodes"])
-    except (OSError, ValueError, KeyError):
-        return 0
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {"committed_episodes": 0, "files": {}}
+
+
+def _committed(root: Path) -> int:
+    return int(_state(root)["committed_episodes"])
+
+
+def _uncommitted_data_files(root: Path) -> list[str]:
+    committed = _state(root)["files"]
+    names = [p.relative_to(root).as_posix() for p in (root / "data").rglob("*.parquet")]
+    return [n for n in names if n not in committed]
 
 
 def _wait_mid_build(proc: subprocess.Popen, root: Path) -> None:
@@ -54,8 +64,8 @@ def _wait_mid_build(proc: subprocess.Popen, root: Path) -> None:
             pytest.fail(
                 f"the build ended before it could be interrupted: {proc.stderr.read().decode()[-2000:]}"
             )
-        done = _committed(root)
-        if done >= EVERY and max(journaled_indices(journal_dir(root)), default=-1) >= done:
+        # Kill while LeRobot has an open (footer-less) data file after a commit: the worst moment.
+        if _committed(root) >= EVERY and _uncommitted_data_files(root):
             return
         time.sleep(0.05)
     pytest.fail("the build made no progress")
@@ -80,9 +90,12 @@ def test_kill9_mid_build_then_resume_equals_an_uninterrupted_build(
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     committed = _committed(root)
+    open_files = _uncommitted_data_files(root)
     finished = committed + len([i for i in journaled_indices(journal_dir(root)) if i >= committed])
     assert 0 < committed < EPISODES
-    assert finished > committed  # episodes finished after the last commit: the journal must keep them
+    assert open_files  # a data file LeRobot had not finalised: the resume must roll it back
+    # Usually finished > committed (the kill lands between commits); a commit racing the kill can prune.
+    assert finished >= committed
 
     resumed = make_config("killed", episodes=EPISODES, max_steps=STEPS, seed=11, resume=True, workers=2)
     summary = build_dataset(resumed, progress=False)

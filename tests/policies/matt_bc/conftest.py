@@ -103,7 +103,8 @@ def make_window() -> Callable[..., dict[str, torch.Tensor]]:
 def write_tiny_dataset(root: Path, n_episodes: int = 2, n_frames: int = 16, seed: int = 0) -> Path:
     """A LeRobotDataset v3 with the real features of dataset_builders (uint8 ego map codes).
 
-    The agent heads for the first target (a learnable, non-constant expert) so that stats are sane.
+    The agent heads for the first target (a learnable, non-constant expert) so that stats are sane;
+    actions are env actions (fractions of the 10 px max_step, docs/CONTRACT.md).
     """
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -133,7 +134,7 @@ def write_tiny_dataset(root: Path, n_episodes: int = 2, n_frames: int = 16, seed
                     OBS_TARGETS: targets,
                     OBS_TARGET_MASK: mask,
                     OBS_EGO_MAP: encode_ego_map(ego),
-                    ACTION: delta,
+                    ACTION: delta / np.float32(10.0),  # env action: fraction of max_step (10 px)
                     reward_key: np.array([1.0], np.float32),
                     done_key: np.array([t == n_frames - 1]),
                     "task": "frontier exploration",
