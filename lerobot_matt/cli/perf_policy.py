@@ -108,6 +108,7 @@ def measure_inference(
 
     runs: dict[str, list[tuple[float, float]]] = {"chunk": [], "select": [], "encode": [], "sample": []}
     cond = torch.zeros(1, cfg.n_obs_steps, cfg.cond_dim)
+    heading = torch.zeros(1)
     with torch.inference_mode():
         policy.predict_action_chunk(window)  # warm-up
         for _ in range(repeats):
@@ -116,7 +117,9 @@ def measure_inference(
             policy.select_action(frames[0])  # fills the queues; the next T_a calls form exactly one chunk
             runs["select"].append(_timed(select_chunk))
             runs["encode"].append(_timed(lambda: policy.diffusion.encode_frames(frames[0])))
-            runs["sample"].append(_timed(lambda: policy.diffusion.generate_actions_from_embeddings(cond)))
+            runs["sample"].append(
+                _timed(lambda: policy.diffusion.generate_actions_from_embeddings(cond, heading))
+            )
 
     def med(name: str, i: int) -> float:
         return statistics.median(r[i] for r in runs[name])

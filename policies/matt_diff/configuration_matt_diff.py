@@ -92,6 +92,13 @@ class MattDiffConfig(DiffusionConfig):
     # Fusion.
     cond_dim: int = 64
 
+    # The U-Net denoises actions in the agent frame (rotated by the current heading), and they are rotated
+    # back to the world frame on output. Deliberately unlike the reference (world-frame actions): with
+    # egocentric inputs the heading is otherwise unobservable, so "forward" in the ego map cannot be
+    # mapped to a world-frame displacement. Rotated +-1 boxes reach sqrt(2), hence clip_sample_range.
+    egocentric_actions: bool = True
+    clip_sample_range: float = 1.5
+
     unnormalized_keys: tuple[str, ...] = (OBS_STATE, OBS_TARGETS, OBS_TARGET_MASK, OBS_EGO_MAP)
 
     # Reference lr (spec section 5); LeRobot's Adam + cosine schedule otherwise.
@@ -116,6 +123,11 @@ class MattDiffConfig(DiffusionConfig):
             raise ValueError(
                 f"MattDiffConfig.num_inference_steps={self.num_inference_steps} must be in "
                 f"[1, num_train_timesteps={self.num_train_timesteps}]"
+            )
+        if self.egocentric_actions and self.clip_sample and self.clip_sample_range < 2**0.5:
+            raise ValueError(
+                f"MattDiffConfig.clip_sample_range={self.clip_sample_range} must be >= sqrt(2) with "
+                "egocentric_actions (a rotated [-1, 1]^2 action reaches sqrt(2))"
             )
         # Building the sub-configs validates every encoder field with a message naming it.
         self.frame_encoder_config()

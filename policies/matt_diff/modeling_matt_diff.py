@@ -36,6 +36,7 @@ from torch import Tensor, nn
 
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
 from lerobot_matt.policies.matt_diff.encoders import FrameEncoder
+from lerobot_matt.policies.matt_diff.encoders.egocentric import agent_to_world_vectors, world_to_agent_vectors
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
 
 # Queue key of the cached per-frame embeddings c_t (internal; never a dataset or env key).
@@ -124,16 +125,29 @@ class MattDiffModel(DiffusionModel):
         """o_t = [c_(t-T_o+1), ..., c_t] flattened: (B, T_o * D)."""
         return rearrange(self.encode_observations(batch), "b t d -> b (t d)")
 
-    def generate_actions_from_embeddings(self, cond: Tensor, noise: Tensor | None = None) -> Tensor:
-        """cond (B, T_o, D) -> actions (B, T_a, 2) for steps t .. t+T_a-1 (normalised)."""
+    def generate_actions_from_embeddings(
+        self, cond: Tensor, heading: Tensor, noise: Tensor | None = None
+    ) -> Tensor:
+        """cond (B, T_o, D), heading (B,) of the current frame -> world-frame actions (B, T_a, 2) for
+        steps t .. t+T_a-1 (normalised)."""
         b, n_obs, _ = cond.shape
         if n_obs != self.config.n_obs_steps:
             raise ValueError(f"expected {self.config.n_obs_steps} embeddings per sample, got {n_obs}")
         sample = self.conditional_sample(b, global_cond=rearrange(cond, "b t d -> b (t d)"), noise=noise)
+        if self.config.egocentric_actions:
+            sample = agent_to_world_vectors(sample, heading)  # (B, horizon, 2)
         start = n_obs - 1
         return sample[:, start : start + self.config.n_action_steps]  # (B, T_a, 2)
 
+    def generate_actions(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
+        """Windows (B, T_o, ...) -> world-frame actions (B, T_a, 2) (normalised)."""
+        cond = self.encode_observations(batch)  # (B, T_o, D)
+        return self.generate_actions_from_embeddings(cond, batch[OBS_STATE][:, -1, 2], noise=noise)
+
     def compute_loss(self, batch: dict[str, Tensor]) -> Tensor:
+        if self.config.egocentric_actions:
+            heading = batch[OBS_STATE][:, self.config.n_obs_steps - 1, 2]  # (B,) current frame
+            batch = {**batch, ACTION: world_to_agent_vectors(batch[ACTION], heading)}
         if OBS_IMAGES not in batch and OBS_ENV_STATE not in batch:
             # Zero-width placeholder only to pass the parent's input assert; it is never read.
             batch = {**batch, OBS_ENV_STATE: batch[OBS_STATE][..., :0]}
@@ -189,7 +203,8 @@ class MattDiffPolicy(DiffusionPolicy):
         self._queues = populate_queues(self._queues, {OBS_MATT_COND: cond})
         if len(self._queues[ACTION]) == 0:
             window = torch.stack(list(self._queues[OBS_MATT_COND]), dim=1)  # (B, T_o, D)
-            actions = self.diffusion.generate_actions_from_embeddings(window, noise=noise)
+            heading = batch[OBS_STATE][:, 2]  # (B,) the current frame's
+            actions = self.diffusion.generate_actions_from_embeddings(window, heading, noise=noise)
             self._queues[ACTION].extend(actions.transpose(0, 1))
         return self._queues[ACTION].popleft()
 

@@ -48,3 +48,13 @@ def unpack_targets(targets: Tensor) -> tuple[Tensor, Tensor]:
     sxx, sxy, syy = targets[..., 2], targets[..., 3], targets[..., 4]
     cov = rearrange(torch.stack([sxx, sxy, sxy, syy], dim=-1), "... (i j) -> ... i j", i=2, j=2)
     return mu, cov
+
+
+def world_to_agent_vectors(vectors: Tensor, theta: Tensor) -> Tensor:
+    """vectors (B, T, 2) world frame (e.g. actions), theta (B,) -> (B, T, 2) in the agent frame."""
+    return torch.einsum("bij,btj->bti", rotation_world_to_agent(theta), vectors)
+
+
+def agent_to_world_vectors(vectors: Tensor, theta: Tensor) -> Tensor:
+    """Inverse of ``world_to_agent_vectors``: (B, T, 2) agent frame -> world frame."""
+    return torch.einsum("bji,btj->bti", rotation_world_to_agent(theta), vectors)

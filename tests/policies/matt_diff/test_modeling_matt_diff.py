@@ -7,7 +7,7 @@ from lerobot.policies.factory import get_policy_class
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
-from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK
+from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
 from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
 from lerobot_matt.policies.matt_diff.presets import policy_kwargs
 
@@ -63,6 +63,58 @@ def test_predict_action_chunk_directly(
     assert all(len(q) == 0 for q in policy._queues.values())
 
 
+def _rotate_scene(frame: dict[str, torch.Tensor], phi: float) -> dict[str, torch.Tensor]:
+    """Rotate world, agent and beliefs by phi about the world origin (the ego map does not change)."""
+    c, s = torch.cos(torch.tensor(phi)), torch.sin(torch.tensor(phi))
+    rot = torch.stack([torch.stack([c, -s]), torch.stack([s, c])])  # world-frame rotation
+    out = dict(frame)
+    state = frame[OBS_STATE].clone()
+    state[..., :2] = state[..., :2] @ rot.T
+    state[..., 2] = state[..., 2] + phi
+    out[OBS_STATE] = state
+    t = frame[OBS_TARGETS].clone()
+    t[..., :2] = t[..., :2] @ rot.T
+    cov = torch.stack([torch.stack([t[..., 2], t[..., 3]], -1), torch.stack([t[..., 3], t[..., 4]], -1)], -2)
+    cov = rot @ cov @ rot.T
+    t[..., 2], t[..., 3], t[..., 4] = cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 1]
+    out[OBS_TARGETS] = t
+    return out
+
+
+def test_egocentric_actions_rotate_with_the_scene(
+    make_config: Callable[..., MattDiffConfig], make_frame: Frame
+) -> None:
+    # Detected slots only: undetected ones sit at the world origin, which the rotation moves too.
+    cfg = make_config(n_obs_steps=1, horizon=8, n_action_steps=4, down_dims=(16, 32))
+    policy = build(cfg)
+    frame = make_frame(batch=2, seed=3)
+    frame[OBS_TARGET_MASK] = torch.ones_like(frame[OBS_TARGET_MASK])
+    noise = torch.randn(2, cfg.horizon, 2, generator=torch.Generator().manual_seed(0))
+    phi = 0.7
+    base = policy.predict_action_chunk(frame, noise=noise)
+    turned = policy.predict_action_chunk(_rotate_scene(frame, phi), noise=noise)
+    c, s = torch.cos(torch.tensor(phi)), torch.sin(torch.tensor(phi))
+    rot = torch.stack([torch.stack([c, -s]), torch.stack([s, c])])
+    torch.testing.assert_close(turned, base @ rot.T, atol=1e-4, rtol=1e-4)
+    # With world-frame actions (the reference's choice) the same scene gives unrotated actions.
+    world = build(
+        make_config(
+            n_obs_steps=1,
+            horizon=8,
+            n_action_steps=4,
+            down_dims=(16, 32),
+            egocentric_actions=False,
+            clip_sample_range=1.0,
+        )
+    )
+    torch.testing.assert_close(
+        world.predict_action_chunk(_rotate_scene(frame, phi), noise=noise),
+        world.predict_action_chunk(frame, noise=noise),
+        atol=1e-4,
+        rtol=1e-4,
+    )
+
+
 def test_select_action_matches_predict_action_chunk(
     make_config: Callable[..., MattDiffConfig], make_frame: Frame
 ) -> None:
@@ -84,9 +136,11 @@ def test_each_frame_is_encoded_once(make_config: Callable[..., MattDiffConfig], 
     chunks: list[int] = []
     unet_forward = policy.diffusion.generate_actions_from_embeddings
 
-    def counting(cond: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
+    def counting(
+        cond: torch.Tensor, heading: torch.Tensor, noise: torch.Tensor | None = None
+    ) -> torch.Tensor:
         chunks.append(cond.shape[1])
-        return unet_forward(cond, noise)
+        return unet_forward(cond, heading, noise)
 
     policy.diffusion.generate_actions_from_embeddings = counting  # type: ignore[method-assign]
     for step in range(10):
