@@ -204,9 +204,9 @@ def fast_get_item(self: DatasetReader, idx: Any) -> dict:
     return _ORIGINAL_GET_ITEM(_ReaderProxy(self, view), idx)  # type: ignore[arg-type]
 
 
-def _rebuild_reader(cls: type, state: dict[str, Any]) -> Any:
+def _rebuild_reader(cls: type[DatasetReader], state: dict[str, Any]) -> DatasetReader:
     """Unpickle a ``DatasetReader``; reached through this module, so unpickling applies the patch."""
-    reader = cls.__new__(cls)
+    reader = object.__new__(cls)
     reader.__dict__.update(state)
     return reader
 
