@@ -119,7 +119,9 @@ def run_episode(
             builder.snapshots.append(_snapshot(base, row, t))
         if terminated or truncated:
             break
-    if wanted and builder.snapshots and builder.snapshots[-1].step < t < max(wanted):
+    # An episode that ended early (a collision under the paper protocol) still shows where it ended.
+    last_shot = builder.snapshots[-1].step if builder.snapshots else -1
+    if wanted and last_shot < t < max(wanted):
         builder.snapshots.append(_snapshot(base, row, t))
     record = builder.build(
         method_name, seed, episode, bool(terminated), bool(truncated), time.perf_counter() - start
