@@ -158,6 +158,19 @@ def _learned_kind(name: str, description: str) -> MethodKind:
     )
 
 
+def _shielded_kind(name: str, base: str, description: str) -> MethodKind:
+    learned = _learned_kind(base, description)
+
+    def build(spec: MethodSpec, device: str) -> Method:
+        from lerobot_matt.evaluation.safety import SafetyShield
+
+        return SafetyShield(learned.build(spec, device))
+
+    return MethodKind(
+        name=name, needs_checkpoint=True, build=build, validate=learned.validate, description=description
+    )
+
+
 def _build_dqn(spec: MethodSpec, device: str) -> Method:
     from lerobot_matt.evaluation.dqn import DqnMethod
 
@@ -178,6 +191,10 @@ for _kind in (
         "matt_diff_nomap", "MATT-Diff w/o map encoder (policy type matt_diff, use_map_encoder=false)"
     ),
     _learned_kind("bc", "behaviour cloning baseline (policy type matt_bc)"),
+    _shielded_kind(
+        "matt_diff_safe", "matt_diff", "matt_diff behind the collision shield (evaluation/safety.py)"
+    ),
+    _shielded_kind("bc_safe", "bc", "bc behind the collision shield (evaluation/safety.py)"),
     MethodKind(
         name="dqn",
         needs_checkpoint=True,

@@ -13,22 +13,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lerobot.configs import FeatureType, PreTrainedConfig
+from lerobot.configs import PreTrainedConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
-from lerobot.utils.constants import ACTION, OBS_STATE
+from lerobot.utils.constants import OBS_STATE
 
-from lerobot_matt.policies.matt_diff.encoders import (
-    FrameEncoderConfig,
-    MapEncoderConfig,
-    PerformerConfig,
-    TargetEncoderConfig,
+from lerobot_matt.policies.matt_diff.encoders import FrameEncoderConfig, MapEncoderConfig, TargetEncoderConfig
+from lerobot_matt.policies.matt_diff.encoders.config_fields import (
+    frame_encoder_config_of,
+    map_encoder_config_of,
+    target_encoder_config_of,
 )
-from lerobot_matt.policies.matt_diff.features import (
-    ACTION_DIM,
-    OBS_EGO_MAP,
-    OBS_TARGET_MASK,
-    OBS_TARGETS,
-    STATE_DIM,
+from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
+from lerobot_matt.policies.matt_diff.observation_features import (
+    expected_input_shapes_of,
+    validate_observation_features,
 )
 
 
@@ -133,81 +131,21 @@ class MattDiffConfig(DiffusionConfig):
         self.frame_encoder_config()
 
     def map_encoder_config(self) -> MapEncoderConfig:
-        return MapEncoderConfig(
-            in_channels=self.map_channels,
-            image_size=self.map_size,
-            stem_channels=tuple(self.map_stem_channels),
-            token_stages=tuple(self.map_token_stages),
-            patch_sizes=tuple(self.map_patch_sizes),
-            performer=PerformerConfig(
-                dim=self.map_embed_dim,
-                n_heads=self.map_n_heads,
-                n_layers=self.map_n_layers,
-                n_features=self.map_n_features,
-                mlp_ratio=self.map_mlp_ratio,
-                dropout=self.map_dropout,
-            ),
-        )
+        return map_encoder_config_of(self)
 
     def target_encoder_config(self) -> TargetEncoderConfig:
-        return TargetEncoderConfig(
-            dim=self.target_embed_dim,
-            n_heads=self.target_n_heads,
-            n_layers=self.target_n_layers,
-            ff_dim=self.target_ff_dim,
-            dropout=self.target_dropout,
-            sigma_bar_px=self.sigma_bar_px,
-            position_scale_px=self.target_position_scale_px,
-        )
+        return target_encoder_config_of(self)
 
     def frame_encoder_config(self) -> FrameEncoderConfig:
-        return FrameEncoderConfig(
-            map_encoder=self.map_encoder_config() if self.use_map_encoder else None,
-            target_encoder=self.target_encoder_config(),
-            cond_dim=self.cond_dim,
-        )
+        return frame_encoder_config_of(self)
 
     def expected_input_shapes(self) -> dict[str, str]:
         """Feature key -> expected shape as text (K = number of target slots, taken from the data)."""
-        shapes = {
-            OBS_STATE: f"({STATE_DIM},)",
-            OBS_TARGETS: "(K, 5)",
-            OBS_TARGET_MASK: "(K,)",
-        }
-        if self.use_map_encoder:
-            shapes[OBS_EGO_MAP] = str((self.map_channels, self.map_size, self.map_size))
-        return shapes
+        return expected_input_shapes_of(self)
 
     def validate_features(self) -> None:
         """Replaces diffusion's "needs an image or environment_state" check with MATT-Diff's inputs.
 
         Raises ValueError naming every missing or mis-shaped feature and its expected shape.
         """
-        feats = self.input_features
-        targets = feats.get(OBS_TARGETS)
-        n_slots = targets.shape[0] if targets is not None and len(targets.shape) == 2 else None
-        problems = []
-        for key, expected in self.expected_input_shapes().items():
-            if key not in feats:
-                problems.append(f"missing input feature '{key}' (expected shape {expected})")
-                continue
-            shape = tuple(feats[key].shape)
-            if key == OBS_TARGETS:
-                ok = len(shape) == 2 and shape[1] == 5
-            elif key == OBS_TARGET_MASK:
-                ok = n_slots is not None and shape == (n_slots,)
-                expected = expected if n_slots is None else f"({n_slots},) (K from '{OBS_TARGETS}')"
-            else:
-                ok = str(shape) == expected
-            if not ok:
-                problems.append(f"input feature '{key}' has shape {shape}, expected {expected}")
-            elif feats[key].type is not FeatureType.STATE:
-                problems.append(
-                    f"input feature '{key}' has type {feats[key].type}, expected STATE (an array)"
-                )
-        action = self.output_features.get(ACTION)
-        if action is None or tuple(action.shape) != (ACTION_DIM,):
-            got = "missing" if action is None else f"shape {tuple(action.shape)}"
-            problems.append(f"output feature '{ACTION}' is {got}, expected shape ({ACTION_DIM},)")
-        if problems:
-            raise ValueError("MattDiffConfig: the dataset/env features do not fit: " + "; ".join(problems))
+        validate_observation_features(self, owner="MattDiffConfig")

@@ -23,25 +23,16 @@ from lerobot_matt.policies.matt_bc.configuration_matt_bc import MattBcConfig
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
 
-_ENCODERS: dict[str, Any] = {
-    "map_stem_channels": (8, 8, 8),
-    "map_embed_dim": 16,
-    "map_n_heads": 2,
-    "map_n_layers": 1,
-    "map_n_features": 8,
-    "target_embed_dim": 16,
-    "target_n_heads": 2,
-    "target_ff_dim": 32,
-    "cond_dim": 16,
-}
+from ..policies.tiny_policy import TINY_ENCODERS
+
 _TINY: dict[str, dict[str, Any]] = {
     "matt_diff": {
-        **_ENCODERS,
+        **TINY_ENCODERS,
         "down_dims": (16, 32),
         "diffusion_step_embed_dim": 16,
         "num_inference_steps": 2,
     },
-    "matt_bc": {**_ENCODERS, "head_hidden_dims": (32,)},
+    "matt_bc": {**TINY_ENCODERS, "head_hidden_dims": (32,)},
 }
 
 

@@ -16,22 +16,12 @@ import lerobot_matt  # noqa: F401  (registers matt_bc)
 from lerobot_matt.policies.matt_bc.configuration_matt_bc import MattBcConfig
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
 
+from ..tiny_policy import TINY_ENCODERS, random_window
+
 K_SLOTS = 6
 MAP_SIZE = 128
 
-# Tiny sizes so that model tests run in well under a second each.
-TINY: dict[str, Any] = {
-    "map_stem_channels": (8, 8, 8),
-    "map_embed_dim": 16,
-    "map_n_heads": 2,
-    "map_n_layers": 1,
-    "map_n_features": 8,
-    "target_embed_dim": 16,
-    "target_n_heads": 2,
-    "target_ff_dim": 32,
-    "cond_dim": 16,
-    "head_hidden_dims": (32,),
-}
+TINY: dict[str, Any] = {**TINY_ENCODERS, "head_hidden_dims": (32,)}
 
 
 def policy_features(n_slots: int = K_SLOTS) -> dict[str, PolicyFeature]:
@@ -90,12 +80,7 @@ def make_window() -> Callable[..., dict[str, torch.Tensor]]:
     """Training-style batch: every observation key (B, T_o, ...), action (B, H, 2), action_is_pad (B, H)."""
 
     def _make(config: MattBcConfig, batch: int = 2, seed: int = 0) -> dict[str, torch.Tensor]:
-        gen = torch.Generator().manual_seed(seed)
-        frames = [random_frame(gen, batch) for _ in range(config.n_obs_steps)]
-        out = {k: torch.stack([f[k] for f in frames], dim=1) for k in frames[0]}
-        out[ACTION] = torch.rand(batch, config.horizon, 2, generator=gen) * 2 - 1
-        out["action_is_pad"] = torch.zeros(batch, config.horizon, dtype=torch.bool)
-        return out
+        return random_window(random_frame, config.n_obs_steps, config.horizon, batch, seed)
 
     return _make
 

@@ -17,20 +17,13 @@ from lerobot_matt.dataset_builders.features import NEXT_DONE, NEXT_REWARD, datas
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
 
+from ..tiny_policy import TINY_ENCODERS, random_window
+
 K_SLOTS = 6
 MAP_SIZE = 128
 
-# Tiny sizes so that model tests run in well under a second each.
 TINY = {
-    "map_stem_channels": (8, 8, 8),
-    "map_embed_dim": 16,
-    "map_n_heads": 2,
-    "map_n_layers": 1,
-    "map_n_features": 8,
-    "target_embed_dim": 16,
-    "target_n_heads": 2,
-    "target_ff_dim": 32,
-    "cond_dim": 16,
+    **TINY_ENCODERS,
     "down_dims": (16, 32),
     "diffusion_step_embed_dim": 16,
     "num_inference_steps": 3,
@@ -102,12 +95,7 @@ def make_window() -> Callable[..., dict[str, torch.Tensor]]:
     """Training-style batch: every observation key (B, T_o, ...), action (B, H, 2), action_is_pad."""
 
     def _make(config: MattDiffConfig, batch: int = 2, seed: int = 0) -> dict[str, torch.Tensor]:
-        gen = torch.Generator().manual_seed(seed)
-        frames = [random_frame(gen, batch) for _ in range(config.n_obs_steps)]
-        out = {k: torch.stack([f[k] for f in frames], dim=1) for k in frames[0]}
-        out[ACTION] = torch.rand(batch, config.horizon, 2, generator=gen) * 2 - 1
-        out["action_is_pad"] = torch.zeros(batch, config.horizon, dtype=torch.bool)
-        return out
+        return random_window(random_frame, config.n_obs_steps, config.horizon, batch, seed)
 
     return _make
 
