@@ -33,3 +33,32 @@ demo: $(STAMP)
 
 clean:
 	rm -rf $(VENV) outputs .pytest_cache .mypy_cache .ruff_cache
+
+# The paper's comparison on this repository's code (README, "Reproducing the paper's Table"): expert
+# dataset on the four training maps, matt_diff / w/o map / BC / DQN, evaluation on the held-out map.
+# Needs ../shared/maps (MAPS=...). Sizes are those of the README's run on 2 CPU cores; raise them on a GPU.
+MAPS ?= ../shared/maps
+OUT ?= outputs/paper
+TRAIN_MAPS = $(MAPS)/train_map_0.png $(MAPS)/train_map_1.png $(MAPS)/train_map_2.png $(MAPS)/train_map_3.png
+EPISODES ?= 48
+STEPS ?= 4000
+DQN_STEPS ?= 100000
+TRAIN = $(BIN)/lerobot-train --dataset.repo_id=local/matt_train --dataset.root=$(OUT)/dataset \
+	--steps=$(STEPS) --batch_size=16 --num_workers=1 --save_freq=1000 --log_freq=100 --seed=1000
+METHODS = matt_diff=$(OUT)/train/matt_diff,matt_diff_safe=$(OUT)/train/matt_diff,matt_diff_nomap=$(OUT)/train/matt_diff_nomap,bc=$(OUT)/train/matt_bc,dqn=$(OUT)/train/dqn,frontier,uncertainty,time,stationary,never_detect
+
+.PHONY: reproduce
+reproduce: $(STAMP)
+	$(BIN)/lerobot-matt build-dataset --repo-id local/matt_train --root $(OUT)/dataset --maps $(TRAIN_MAPS) \
+		--experts frontier,uncertainty,time --episodes $(EPISODES) --max-steps 1000 --workers 2 --seed 0 \
+		--env-kwargs '{"preset": "reference", "collision_mode": "block"}' --resume
+	$(TRAIN) --config_path=policies/matt_diff/presets/cpu.json --output_dir=$(OUT)/train/matt_diff
+	$(TRAIN) --config_path=policies/matt_diff/presets/cpu.json --policy.use_map_encoder=false \
+		--output_dir=$(OUT)/train/matt_diff_nomap
+	$(TRAIN) --config_path=policies/matt_bc/presets/cpu.json --policy.heading_input=true \
+		--output_dir=$(OUT)/train/matt_bc
+	$(BIN)/lerobot-matt train-dqn --map $(TRAIN_MAPS) --timesteps $(DQN_STEPS) --preset reference \
+		--collision-mode block --collision-penalty 1.0 --seed 0 --out $(OUT)/train/dqn
+	for p in reference paper; do $(BIN)/lerobot-matt evaluate --map $(MAPS)/evaluation_map.png \
+		--episodes 20 --seeds 57-76 --max-steps 1000 --methods $(METHODS) --protocol $$p --workers 2 \
+		--out $(OUT)/eval_$$p || exit 1; done
