@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 import json
 import os
+import sys
 
 from lerobot_matt.baselines.dqn_config import DqnConfig
 
@@ -81,7 +82,12 @@ def run(args: argparse.Namespace) -> int:
         exploration_fraction=args.exploration_fraction,
         target_update_interval=args.target_update_interval,
     )
-    result = train_dqn(config, args.out, progress=not args.no_progress)
+    try:
+        result = train_dqn(config, args.out, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        # train_dqn has already saved the partial model (marked "interrupted") before re-raising.
+        print(f"train-dqn interrupted; partial checkpoint saved in {args.out}", file=sys.stderr)
+        return 130
     summary = {
         "checkpoint": str(result.checkpoint_dir),
         "timesteps": result.timesteps,

@@ -74,7 +74,8 @@ def test_sigterm_saves_a_partial_checkpoint(tmp_path: Path) -> None:
         time.sleep(1.0)
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=120)
-    assert proc.returncode != 0
+    assert proc.returncode == 130
+    assert "Traceback" not in log.read_text() and "partial checkpoint saved" in log.read_text()
     meta = json.loads((out / "dqn_checkpoint.json").read_text())
     assert meta["training"]["interrupted"] is True and 0 < meta["training"]["timesteps_done"] < 100000
     assert load_dqn_policy(out).checkpoint.training["interrupted"] is True
