@@ -1,6 +1,6 @@
 """Scoped speed-ups of LeRobot's ``save_episode`` for the builder's single writer process.
 
-Measured on a 200-frame episode (docs/dataset.md): 1.3 s in ``save_episode``, of which ``embed_images``
+Measured on a 200-frame episode (README): 1.3 s in ``save_episode``, of which ``embed_images``
 (a per-row ``datasets.map`` that is a no-op without image features) took 0.53 s, the episode statistics
 0.35 s and the ``datasets`` fingerprint (hashing the whole in-memory episode table) 0.2 s. Inside
 :func:`fast_save_episode` only:

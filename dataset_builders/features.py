@@ -4,7 +4,7 @@ The ego map is stored as a ``uint8`` array ``k`` with ``k / 255 == ego_map`` exa
 channels are 0/1 and the env floors the visit channel to a multiple of 1/255 (``envs/world/ego_map.py``
 computes ``float32(k) / float32(255)``), so nothing is lost. LeRobot returns the column as int64 (it builds
 tensors from Python ints); :func:`decode_ego_map` turns it back into the env's float32 values bit for
-bit and is what the policy's preprocessor applies (docs/CONTRACT.md). docs/dataset.md has the
+bit and is what the policy's preprocessor applies (docs/CONTRACT.md). the README (Expert datasets) has the
 measurements behind choosing uint8 over float32 or PNG images.
 """
 

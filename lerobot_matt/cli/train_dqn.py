@@ -39,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "--collision-mode",
         default=_DEFAULTS.collision_mode,
         choices=("block", "freeze", "terminate"),
-        help="collision handling while training (default: block, see docs/baselines.md)",
+        help="collision handling while training (default: block, see the README, Baselines)",
     )
     p.add_argument(
         "--collision-penalty",
