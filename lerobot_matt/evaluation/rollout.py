@@ -111,7 +111,8 @@ def run_episode(
         builder.snapshots.append(_snapshot(base, row, 0))
     terminated = truncated = False
     for t in range(1, max_steps + 1):
-        action = method.act(obs, env)
+        # A frozen agent (reference protocol) ignores every later action: stop querying the method.
+        action = np.zeros(2, np.float32) if base.world_state.frozen else method.act(obs, env)
         obs, reward, terminated, truncated, info = env.step(action)
         row = _row(base, info, float(reward))
         builder.append(**row)

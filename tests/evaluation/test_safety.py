@@ -48,3 +48,18 @@ def test_shield_passes_safe_actions_through(make_tiny_map: Callable[[int], Path]
 def test_shielded_kinds_are_registered() -> None:
     for name in ("matt_diff_safe", "bc_safe"):
         assert get_method_kind(name).needs_checkpoint
+
+
+def test_a_frozen_agent_is_no_longer_queried(make_tiny_map: Callable[[int], Path]) -> None:
+    class Counting(Straight):
+        calls = 0
+
+        def act(self, obs: dict[str, np.ndarray], env: gym.Env) -> np.ndarray:
+            type(self).calls += 1
+            return super().act(obs, env)
+
+    env = make_eval_env(str(make_tiny_map(1)), "reference", 150)
+    rec = run_episode(env, Counting(), method_name="c", seed=3, episode=0, max_steps=150)
+    freeze = int(np.argmax(rec.frozen))
+    assert rec.frozen.any() and rec.n_steps == 150
+    assert Counting.calls == freeze  # the colliding call was the last one
