@@ -102,7 +102,7 @@ def run_episode(
     start = time.perf_counter()
     obs, info = env.reset(seed=seed)
     method.reset(seed)
-    base = env.unwrapped
+    base: Any = env.unwrapped  # a TrackingEnv (world_state, occupancy, params)
     builder = RecordBuilder()
     wanted = set(int(s) for s in snapshot_steps)
     row = _row(base, info, 0.0)
