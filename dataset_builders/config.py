@@ -9,11 +9,11 @@ from pathlib import Path
 from typing import Any
 
 from lerobot_matt.dataset_builders.features import EXPERT_TASKS
+from lerobot_matt.envs.world.map_spec import parse_map_spec
 
 PROCEDURAL = "procedural"
 SOURCES = ("env", "synthetic")
 _REPO_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*/[A-Za-z0-9][A-Za-z0-9._-]*$")
-_MAP_SUFFIXES = (".png", ".json")
 # Fields that change neither the episodes nor their order: a resume may use other values.
 _NON_RECIPE_FIELDS = ("root", "workers", "resume", "checkpoint_every")
 
@@ -25,8 +25,9 @@ class BuildConfig:
     Attributes:
         repo_id: ``USER/NAME`` of the dataset (local name and Hub repository).
         root: local dataset folder (LeRobot ``root``); must not exist yet unless ``resume``.
-        maps: ``("procedural",)`` for a freshly generated floor plan per episode, or PNG / HouseExpo
-            JSON paths; episodes cycle through them.
+        maps: map specs (``lerobot_matt.envs.world.map_spec``): ``procedural`` (a fresh plan per
+            episode, tight or roomy), another family (``procedural-tight``, ...), a fixed plan
+            ``FAMILY:SEED``, or PNG / HouseExpo JSON paths; episodes cycle through them.
         experts: expert names (``frontier``, ``uncertainty``, ``time``); episodes cycle through them.
         episodes: number of episodes (> 0).
         max_steps: episode length in env steps (> 0); an episode may end earlier if the env terminates.
@@ -68,13 +69,9 @@ class BuildConfig:
         if len(set(self.experts)) != len(self.experts):
             raise ValueError(f"BuildConfig.experts must not repeat a name, got {self.experts!r}")
         if not self.maps:
-            raise ValueError("BuildConfig.maps must hold 'procedural' or at least one map path, got ()")
+            raise ValueError("BuildConfig.maps must hold at least one map spec, got ()")
         for spec in self.maps:
             _check_map(spec)
-        if PROCEDURAL in self.maps and len(self.maps) > 1:
-            raise ValueError(
-                f"BuildConfig.maps: 'procedural' cannot be mixed with map files, got {self.maps!r}"
-            )
         for name in ("episodes", "max_steps", "workers", "checkpoint_every"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -108,7 +105,7 @@ class BuildConfig:
         for name in _NON_RECIPE_FIELDS:
             data.pop(name)
         # Map files are identified by their resolved path; the content hash is in the provenance.
-        data["maps"] = [m if m == PROCEDURAL else str(Path(m).resolve()) for m in self.maps]
+        data["maps"] = [m if parse_map_spec(m).path is None else str(Path(m).resolve()) for m in self.maps]
         return data
 
     @classmethod
@@ -121,10 +118,7 @@ class BuildConfig:
 
 
 def _check_map(spec: str) -> None:
-    if spec == PROCEDURAL:
-        return
-    path = Path(spec)
-    if path.suffix.lower() not in _MAP_SUFFIXES:
-        raise ValueError(f"BuildConfig.maps: {spec!r} is neither 'procedural' nor a .png/.json map file")
-    if not path.is_file():
-        raise ValueError(f"BuildConfig.maps: map file {spec!r} does not exist")
+    try:
+        parse_map_spec(spec)
+    except ValueError as exc:
+        raise ValueError(f"BuildConfig.maps: {exc}") from None

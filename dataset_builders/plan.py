@@ -25,8 +25,10 @@ class EpisodeSpec:
     Attributes:
         index: episode index in the dataset.
         expert: expert name; ``task`` is its behaviour string.
-        map_spec: ``procedural`` or a map file path.
-        map_seed: floor-plan generator seed (procedural maps only, else None).
+        map_spec: a map spec of ``config.maps`` (``procedural``, another family, ``FAMILY:SEED`` or a
+            map file path).
+        map_seed: the plan seed of a ``procedural`` episode (the rollout loads ``procedural:map_seed``),
+            else None; other bare families draw their plan from the episode seed inside the env.
         episode_seed: seed of ``env.reset`` and of the expert.
         max_steps: episode length limit.
     """

@@ -12,7 +12,8 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
-from lerobot_matt.dataset_builders.config import PROCEDURAL, BuildConfig
+from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.envs.world.map_spec import parse_map_spec
 
 BUILD_META = Path("meta") / "matt_build.json"
 EPISODES_META = Path("meta") / "matt_episodes.jsonl"
@@ -57,7 +58,8 @@ def file_sha256(path: Path) -> str:
 
 def build_metadata(config: BuildConfig, env_params: dict[str, Any] | None) -> dict[str, Any]:
     """Dataset-level provenance (counts are added by the store)."""
-    maps = [{"spec": m, "sha256": None if m == PROCEDURAL else file_sha256(Path(m))} for m in config.maps]
+    files = {m: parse_map_spec(m).path for m in config.maps}
+    maps = [{"spec": m, "sha256": None if f is None else file_sha256(f)} for m, f in files.items()]
     return {
         "format_version": FORMAT_VERSION,
         "package": "lerobot_policy_matt_diff",

@@ -15,6 +15,7 @@ from lerobot_matt.envs.rendering import render_frame
 from lerobot_matt.envs.world.ego_map import N_CHANNELS, build_ego_map
 from lerobot_matt.envs.world.floorplan import FloorPlanParams
 from lerobot_matt.envs.world.loaders import PROCEDURAL, load_map
+from lerobot_matt.envs.world.map_spec import parse_map_spec
 from lerobot_matt.envs.world.metrics import StepMetrics, step_metrics
 from lerobot_matt.envs.world.occupancy import MAX_MAP_SIDE_PX, OccupancyMap
 from lerobot_matt.envs.world.params import WorldParams
@@ -103,9 +104,11 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     num_targets=None, n_slots=None, collision_mode=None, render_mode=None,
     floor_plan=None, map_threshold=127, pixels_per_meter=20.0)``
 
-    * ``map``: ``"procedural"`` (a new seeded floor plan every episode), ``"procedural:SEED"`` (one fixed
-      plan), a ``.png`` path (free iff grey > ``map_threshold``), a HouseExpo ``.json`` path (at
-      ``pixels_per_meter``) or an ``OccupancyMap``.
+    * ``map``: a map spec (``lerobot_matt.envs.world.map_spec``): ``"procedural"`` (a new seeded floor
+      plan every episode, tight or roomy), ``"procedural-roomy"`` / ``"procedural-tight"`` /
+      ``"procedural-maze"`` (one family), ``"FAMILY:SEED"`` (one fixed plan), a ``.png`` path (free iff
+      grey > ``map_threshold``), a HouseExpo ``.json`` path (at ``pixels_per_meter``) or an ``OccupancyMap``.
+      ``floor_plan`` (a ``FloorPlanParams``) replaces the family's generator parameters.
     * ``preset``: ``"paper"`` or ``"reference"`` (see ``lerobot_matt.envs.presets``); ``params`` (a
       ``WorldParams``) replaces the preset entirely.
     * ``num_targets``: an int or a (min, max) pair overriding the preset's 3..6; ``n_slots``: K;
@@ -155,7 +158,8 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         params = _override(params, num_targets, n_slots, collision_mode)
         if floor_plan is not None and not isinstance(floor_plan, FloorPlanParams):
             raise ValueError(f"floor_plan must be a FloorPlanParams, got {floor_plan!r}")
-        self._floor_plan = floor_plan or FloorPlanParams()
+        self._floor_plan = floor_plan
+        self._map_spec = map
         self._map_threshold = map_threshold
         self._pixels_per_meter = pixels_per_meter
         self._base_map = self._resolve_map(map, rng=None)
@@ -199,7 +203,7 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if "map" in options:
             occ = self._resolve_map(options["map"], rng=self._map_rng(episode_seed))
         elif self._base_map is None:
-            occ = self._resolve_map(PROCEDURAL, rng=self._map_rng(episode_seed))
+            occ = self._resolve_map(self._map_spec, rng=self._map_rng(episode_seed))
         else:
             occ = self._base_map
         assert occ is not None  # only a bare 'procedural' spec resolves to None, handled above
@@ -250,9 +254,10 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             return spec
         if not isinstance(spec, str):
             raise ValueError(
-                f"map must be a path / 'procedural[:SEED]' string or an OccupancyMap, got {spec!r}"
+                f"map must be a map spec string (a .png/.json path or procedural[:SEED]) or an OccupancyMap, "
+                f"got {spec!r}"
             )
-        if spec == PROCEDURAL and rng is None:
+        if rng is None and parse_map_spec(spec).per_episode:
             return None
         return load_map(
             spec,

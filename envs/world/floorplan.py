@@ -1,6 +1,7 @@
 """Seeded procedural floor plans: outer wall, rooms from a binary space partition, internal walls with
-doorways. Every split wall gets at least one door and no later wall may end inside a door, so the free
-space is one connected region (a tree of rooms, plus loops from optional second doors)."""
+doorways, optional corridors (two parallel walls with doors). Every split wall gets at least one door
+and no later wall may end inside a door, so the free space is one connected region (a tree of rooms,
+plus loops from optional second doors)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from lerobot_matt.envs.world.occupancy import MAX_MAP_SIDE_PX, OccupancyMap
 @dataclass(frozen=True)
 class FloorPlanParams:
     """Procedural floor plan (the defaults mimic the paper's maps: ~25 px border, ~10 px walls, doors
-    70-100 px, 500-1300 px sides).
+    70-100 px, 500-1300 px sides, no corridors).
 
     Attributes:
         min_side, max_side: width and height are drawn uniformly from this range [px].
@@ -23,6 +24,9 @@ class FloorPlanParams:
         min_room_px: no room side gets shorter than this.
         max_room_px: rooms with a side longer than this are split further.
         second_door_prob: probability that a long wall gets a second doorway.
+        corridor_prob: probability that a split becomes a corridor (two parallel walls, each with its
+            doors) instead of a single wall; 0 draws nothing, so corridor-free plans keep their stream.
+        corridor_min_px, corridor_max_px: free width range of a corridor.
     """
 
     min_side: int = 500
@@ -34,6 +38,9 @@ class FloorPlanParams:
     min_room_px: int = 150
     max_room_px: int = 420
     second_door_prob: float = 0.3
+    corridor_prob: float = 0.0
+    corridor_min_px: int = 20
+    corridor_max_px: int = 40
 
     def __post_init__(self) -> None:
         for name in (
@@ -45,6 +52,8 @@ class FloorPlanParams:
             "door_max_px",
             "min_room_px",
             "max_room_px",
+            "corridor_min_px",
+            "corridor_max_px",
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
@@ -67,9 +76,13 @@ class FloorPlanParams:
             raise ValueError(
                 f"FloorPlanParams.max_room_px must be >= 2 * min_room_px + wall_px, got {self.max_room_px!r}"
             )
-        if not 0.0 <= self.second_door_prob <= 1.0:
+        for name in ("second_door_prob", "corridor_prob"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
+                raise ValueError(f"FloorPlanParams.{name} must be in [0, 1], got {v!r}")
+        if self.corridor_max_px < self.corridor_min_px:
             raise ValueError(
-                f"FloorPlanParams.second_door_prob must be in [0, 1], got {self.second_door_prob!r}"
+                f"FloorPlanParams.corridor_max_px must be >= corridor_min_px, got {self.corridor_max_px!r}"
             )
 
 
@@ -90,6 +103,31 @@ def _blocks_door(axis: int, pos: int, thick: int, lo: int, hi: int, doors: list[
     return False
 
 
+def _doors_in_wall(
+    rng: np.random.Generator,
+    free: np.ndarray,
+    axis: int,
+    pos: int,
+    s_lo: int,
+    s_hi: int,
+    p: FloorPlanParams,
+    doors: list[_Door],
+) -> None:
+    """Cut one doorway (two on long walls, with ``second_door_prob``) into the wall at pos..pos+wall."""
+    length = s_hi - s_lo
+    n_doors = 2 if length >= 2 * (p.door_max_px + 40) and rng.random() < p.second_door_prob else 1
+    seg = length // n_doors
+    for i in range(n_doors):
+        lo, hi = s_lo + i * seg, s_lo + (i + 1) * seg if i + 1 < n_doors else s_hi
+        dw = int(rng.integers(p.door_min_px, min(p.door_max_px, hi - lo - 20) + 1))
+        d0 = int(rng.integers(lo + 10, hi - 10 - dw + 1))
+        if axis == 0:
+            free[d0 : d0 + dw, pos : pos + p.wall_px] = True
+        else:
+            free[pos : pos + p.wall_px, d0 : d0 + dw] = True
+        doors.append((axis, pos, pos + p.wall_px, d0, d0 + dw))
+
+
 def _split(
     rng: np.random.Generator,
     free: np.ndarray,
@@ -107,34 +145,34 @@ def _split(
     axis = 0 if (can_x and (not can_y or w > h or (w == h and rng.random() < 0.5))) else 1
     a_lo, a_hi = (x0, x1) if axis == 0 else (y0, y1)
     s_lo, s_hi = (y0, y1) if axis == 0 else (x0, x1)
+    # A corridor is a band wall | free | wall; a plain split is the same with a zero-width band.
+    band = 0
+    if p.corridor_prob > 0.0 and rng.random() < p.corridor_prob:
+        cw = int(rng.integers(p.corridor_min_px, p.corridor_max_px + 1))
+        if a_hi - a_lo >= 2 * p.min_room_px + 2 * p.wall_px + cw:
+            band = p.wall_px + cw
+    thick = p.wall_px + band
     for _ in range(20):
-        pos = int(rng.integers(a_lo + p.min_room_px, a_hi - p.min_room_px - p.wall_px + 1))
-        if not _blocks_door(axis, pos, p.wall_px, s_lo, s_hi, doors, margin=5):
+        pos = int(rng.integers(a_lo + p.min_room_px, a_hi - p.min_room_px - thick + 1))
+        if not _blocks_door(axis, pos, thick, s_lo, s_hi, doors, margin=5):
             break
     else:
         return
-    length = s_hi - s_lo
     if axis == 0:
-        free[y0:y1, pos : pos + p.wall_px] = False
+        free[y0:y1, pos : pos + thick] = False
+        free[y0:y1, pos + p.wall_px : pos + band] = True
     else:
-        free[pos : pos + p.wall_px, x0:x1] = False
-    n_doors = 2 if length >= 2 * (p.door_max_px + 40) and rng.random() < p.second_door_prob else 1
-    seg = length // n_doors
-    for i in range(n_doors):
-        lo, hi = s_lo + i * seg, s_lo + (i + 1) * seg if i + 1 < n_doors else s_hi
-        dw = int(rng.integers(p.door_min_px, min(p.door_max_px, hi - lo - 20) + 1))
-        d0 = int(rng.integers(lo + 10, hi - 10 - dw + 1))
-        if axis == 0:
-            free[d0 : d0 + dw, pos : pos + p.wall_px] = True
-        else:
-            free[pos : pos + p.wall_px, d0 : d0 + dw] = True
-        doors.append((axis, pos, pos + p.wall_px, d0, d0 + dw))
+        free[pos : pos + thick, x0:x1] = False
+        free[pos + p.wall_px : pos + band, x0:x1] = True
+    _doors_in_wall(rng, free, axis, pos, s_lo, s_hi, p, doors)
+    if band:
+        _doors_in_wall(rng, free, axis, pos + band, s_lo, s_hi, p, doors)
     if axis == 0:
         _split(rng, free, (x0, y0, pos, y1), p, doors)
-        _split(rng, free, (pos + p.wall_px, y0, x1, y1), p, doors)
+        _split(rng, free, (pos + thick, y0, x1, y1), p, doors)
     else:
         _split(rng, free, (x0, y0, x1, pos), p, doors)
-        _split(rng, free, (x0, pos + p.wall_px, x1, y1), p, doors)
+        _split(rng, free, (x0, pos + thick, x1, y1), p, doors)
 
 
 def floor_plan_layout(rng: np.random.Generator, params: FloorPlanParams) -> tuple[np.ndarray, list[_Door]]:

@@ -1,4 +1,5 @@
-"""Map loaders: grayscale PNG, HouseExpo JSON, procedural, and ``load_map(spec)`` dispatching on a spec."""
+"""Map loaders: grayscale PNG (and its writer), HouseExpo JSON, procedural families, and ``load_map(spec)``
+dispatching on a spec of the one grammar in ``map_spec``."""
 
 from __future__ import annotations
 
@@ -9,11 +10,14 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from lerobot_matt.envs.world.floorplan import FloorPlanParams, generate_floor_plan
+from lerobot_matt.envs.world.floorplan import FloorPlanParams, floor_plan_layout
+from lerobot_matt.envs.world.map_spec import parse_map_spec
 from lerobot_matt.envs.world.occupancy import MAX_MAP_SIDE_PX, OccupancyMap
+from lerobot_matt.envs.world.plan_families import generate_family
 from lerobot_matt.envs.world.raster import fill_polygon
 
 PROCEDURAL = "procedural"
+FREE_GREY, OBSTACLE_GREY = 255, 0
 
 
 def load_png(path: str | Path, threshold: int = 127) -> OccupancyMap:
@@ -32,6 +36,16 @@ def load_png(path: str | Path, threshold: int = 127) -> OccupancyMap:
     except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as e:
         raise ValueError(f"map path {str(path)!r} is not a readable image: {e}") from e
     return OccupancyMap(free=grey > threshold, name=p.stem)
+
+
+def save_png(occ: OccupancyMap, path: str | Path) -> Path:
+    """Write ``occ`` as an 8-bit grey-level PNG (free 255, obstacle 0) that ``load_png`` reads back
+    exactly. Returns the path."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    grey = np.where(occ.free, FREE_GREY, OBSTACLE_GREY).astype(np.uint8)
+    Image.fromarray(grey, mode="L").save(p)
+    return p
 
 
 def load_houseexpo_json(
@@ -102,22 +116,6 @@ def _outline(px: np.ndarray, shape: tuple[int, int], wall_px: int) -> np.ndarray
     return mask
 
 
-def parse_procedural(spec: str) -> int | None:
-    """``procedural`` -> None (a new map per episode), ``procedural:SEED`` -> SEED."""
-    if spec == PROCEDURAL:
-        return None
-    _, _, seed = spec.partition(":")
-    try:
-        value = int(seed)
-    except ValueError:
-        raise ValueError(
-            f"map spec must be 'procedural' or 'procedural:SEED' (int >= 0), got {spec!r}"
-        ) from None
-    if value < 0:
-        raise ValueError(f"map spec must be 'procedural' or 'procedural:SEED' (int >= 0), got {spec!r}")
-    return value
-
-
 def load_map(
     spec: str,
     rng: np.random.Generator | None = None,
@@ -125,23 +123,26 @@ def load_map(
     threshold: int = 127,
     pixels_per_meter: float = 20.0,
 ) -> OccupancyMap:
-    """Load a map from a spec: a ``.png`` path, a ``.json`` (HouseExpo) path, ``procedural:SEED`` or
-    ``procedural`` (then ``rng`` is required and draws the floor plan)."""
-    if not isinstance(spec, str) or not spec:
-        raise ValueError(f"map spec must be a non-empty string, got {spec!r}")
-    if spec == PROCEDURAL or spec.startswith(PROCEDURAL + ":"):
-        seed = parse_procedural(spec)
-        if seed is None:
-            if rng is None:
-                raise ValueError("map spec 'procedural' needs an rng (or use 'procedural:SEED')")
-            gen = rng
-        else:
-            gen = np.random.default_rng(seed)
-        occ = generate_floor_plan(gen, floor_plan or FloorPlanParams())
-        return occ if seed is None else OccupancyMap(free=occ.free, dist=occ.dist, name=spec)
-    suffix = Path(spec).suffix.lower()
-    if suffix == ".png":
-        return load_png(spec, threshold=threshold)
-    if suffix == ".json":
-        return load_houseexpo_json(spec, pixels_per_meter=pixels_per_meter)
-    raise ValueError(f"map spec must be a .png or .json path or 'procedural[:SEED]', got {spec!r}")
+    """Load a map from a spec (grammar in ``map_spec``): a ``.png`` path, a ``.json`` (HouseExpo) path,
+    ``FAMILY:SEED``, or a bare ``FAMILY`` (then ``rng`` is required and draws the plan's seed).
+
+    A generated plan is named by its fixed spec ``FAMILY:SEED``, so it can be regenerated on its own.
+    ``floor_plan``, when given, replaces the family's generator parameters (custom room layouts).
+    """
+    ms = parse_map_spec(spec)
+    if ms.path is not None:
+        if ms.path.suffix.lower() == ".png":
+            return load_png(ms.path, threshold=threshold)
+        return load_houseexpo_json(ms.path, pixels_per_meter=pixels_per_meter)
+    family, seed = str(ms.family), ms.seed
+    if seed is None:
+        if rng is None:
+            raise ValueError(
+                f"map spec {spec!r} draws a new plan per episode and needs an rng (or use '{family}:SEED')"
+            )
+        seed = int(rng.integers(0, 2**32))
+    if floor_plan is not None:
+        free = floor_plan_layout(np.random.default_rng(seed), floor_plan)[0]
+    else:
+        free = generate_family(family, seed)
+    return OccupancyMap(free=free, name=f"{family}:{seed}")

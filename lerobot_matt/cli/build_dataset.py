@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
 from lerobot_matt.dataset_builders.config import BuildConfig
 
 
@@ -27,7 +28,13 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--root", required=True, type=Path, help="local dataset folder (must not exist unless --resume)"
     )
-    p.add_argument("--maps", nargs="+", required=True, help="'procedural' or PNG/JSON map files")
+    p.add_argument(
+        "--maps",
+        nargs="+",
+        required=True,
+        type=map_spec_arg,
+        help=f"{MAP_HELP}; procedural mixes tight and roomy plans (episodes cycle through the maps)",
+    )
     p.add_argument(
         "--experts",
         type=_experts,

@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
+
 if TYPE_CHECKING:
     from lerobot_matt.evaluation.config import EvaluateConfig
 
@@ -31,7 +33,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=f"{__doc__}\n\nmethods:\n{listing}\n\nexample: {EXAMPLE}",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--map", required=True, help="map: .png / .json path or procedural[:SEED]")
+    parser.add_argument(
+        "--map", required=True, type=map_spec_arg, help=f"{MAP_HELP} (one fixed map: FAMILY needs :SEED)"
+    )
     parser.add_argument(
         "--methods",
         required=True,

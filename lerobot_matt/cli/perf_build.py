@@ -12,6 +12,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
+
 
 def _cpu(usage: resource.struct_rusage) -> float:
     return usage.ru_utime + usage.ru_stime
@@ -32,7 +34,9 @@ def register(subparsers: Any) -> None:
         "--episodes-per-worker", type=int, default=3, help="episodes per worker per run (default 3)"
     )
     p.add_argument("--max-steps", type=int, default=300, help="steps per episode (default 300)")
-    p.add_argument("--maps", nargs="+", default=["procedural"], help="maps (default procedural)")
+    p.add_argument(
+        "--maps", nargs="+", type=map_spec_arg, default=["procedural"], help=f"{MAP_HELP}; default procedural"
+    )
     p.add_argument("--experts", default="frontier,uncertainty,time")
     p.add_argument("--source", choices=("env", "synthetic"), default="env")
     p.add_argument(

@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
+
 
 def _peak_rss_mb() -> float:
     # ru_maxrss is KiB on Linux, bytes on macOS.
@@ -81,7 +83,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = subparsers.add_parser("env", help="tracking env steps/s with the full observation")
-    p.add_argument("--map", default="procedural:0", help="a .png/.json path or procedural[:SEED]")
+    p.add_argument("--map", default="procedural:0", type=map_spec_arg, help=MAP_HELP)
     p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--num-targets", type=int, default=6)

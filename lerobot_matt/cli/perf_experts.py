@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
+
 
 def _env_factory(backend: str, map_spec: str, preset: str, steps: int) -> Any:
     """The gym env (``block`` collisions: a rejected move is counted, the episode goes on) or the
@@ -170,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser("experts", help="benchmark the three expert planners")
-    p.add_argument("--map", action="append", required=True, help="map spec (repeatable)")
+    p.add_argument("--map", action="append", required=True, type=map_spec_arg, help=f"{MAP_HELP}; repeat")
     p.add_argument("--episodes", type=int, default=3)
     p.add_argument("--steps", type=int, default=1000)
     p.add_argument("--seed", type=int, default=57)

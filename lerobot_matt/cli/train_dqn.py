@@ -9,6 +9,7 @@ import os
 import sys
 
 from lerobot_matt.baselines.dqn_config import DqnConfig
+from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
 
 _DEFAULTS = DqnConfig(maps=("procedural",), timesteps=1)
 
@@ -27,7 +28,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         dest="maps",
         nargs="+",
         required=True,
-        help="map specs: .png / HouseExpo .json paths or procedural[:SEED] (one env per map)",
+        type=map_spec_arg,
+        help=f"{MAP_HELP} (one env per map)",
     )
     p.add_argument("--timesteps", type=int, required=True, help="env steps in total (over all maps)")
     p.add_argument("--out", required=True, help="output directory (must not hold a checkpoint yet)")

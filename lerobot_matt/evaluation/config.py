@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from lerobot_matt.envs.world.map_spec import parse_map_spec
+
 Protocol = Literal["reference", "paper"]
 PROTOCOLS: tuple[str, ...] = ("reference", "paper")
 
@@ -41,7 +43,7 @@ class EvaluateConfig:
     """Everything ``lerobot-matt evaluate`` needs.
 
     Attributes:
-        map_spec: a ``.png`` / ``.json`` path or ``procedural[:SEED]`` (``load_map`` syntax).
+        map_spec: one fixed map: a ``.png`` / ``.json`` path or ``FAMILY:SEED`` (``map_spec`` grammar).
         methods: the rows, in the order they are reported.
         seeds: one episode per seed; every method sees the same spawns and target trajectories.
         protocol: ``reference`` (the released code's evaluation: collision freeze, momentum 0.5, no
@@ -68,8 +70,11 @@ class EvaluateConfig:
     progress: bool = True
 
     def __post_init__(self) -> None:
-        if not self.map_spec:
-            raise EvaluationInputError("EvaluateConfig.map_spec must not be empty")
+        try:
+            # The grammar only; whether the map loads (and is one fixed map) is the env factory's check.
+            parse_map_spec(self.map_spec, check_file=False)
+        except ValueError as exc:
+            raise EvaluationInputError(f"EvaluateConfig.map_spec: {exc}") from None
         if not self.methods:
             raise EvaluationInputError("EvaluateConfig.methods must name at least one method")
         labels = [m.label for m in self.methods]

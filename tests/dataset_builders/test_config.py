@@ -40,11 +40,29 @@ def test_missing_map_names_the_path(tmp_path: Path) -> None:
         _cfg(tmp_path, maps=(str(tmp_path / "nope.png"),))
 
 
-def test_procedural_cannot_be_mixed_with_files(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    "maps",
+    [
+        ("procedural:7",),
+        ("procedural-tight",),
+        ("procedural-tight:3", "procedural-maze", "procedural-roomy:0"),
+        ("procedural", "PNG"),
+    ],
+)
+def test_every_map_spec_of_the_grammar_is_accepted(tmp_path: Path, maps: tuple[str, ...]) -> None:
     png = tmp_path / "m.png"
     png.write_bytes(b"")
-    with pytest.raises(ValueError, match="procedural"):
-        _cfg(tmp_path, maps=("procedural", str(png)))
+    maps = tuple(str(png) if m == "PNG" else m for m in maps)
+    cfg = _cfg(tmp_path, maps=maps)
+    assert cfg.maps == maps
+    # Files are identified by their resolved path in the recipe, generated plans by their spec.
+    assert [m for m in cfg.recipe()["maps"] if "procedural" in m] == [m for m in maps if "procedural" in m]
+
+
+@pytest.mark.parametrize("spec", ["procedural:-1", "procedural:x", "procedural-huge", "procedural-tight:"])
+def test_bad_procedural_specs_name_the_grammar(tmp_path: Path, spec: str) -> None:
+    with pytest.raises(ValueError, match=r"BuildConfig\.maps.*procedural-tight"):
+        _cfg(tmp_path, maps=(spec,))
 
 
 def test_recipe_ignores_layout_fields_and_round_trips(tmp_path: Path) -> None:
