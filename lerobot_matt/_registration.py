@@ -15,6 +15,7 @@ _LEROBOT_MODULES = (
     "lerobot_matt.policies.matt_diff.configuration_matt_diff",
     "lerobot_matt.policies.matt_bc.configuration_matt_bc",
     "lerobot_matt.dataset_builders.loader_patch",
+    "lerobot_matt.dataset_builders.video_probe",
 )
 
 
