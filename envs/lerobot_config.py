@@ -5,11 +5,20 @@ in LeRobot's Sync/AsyncVectorEnv. The env observation keys map to the policy key
 ``agent_pos -> observation.state``, ``targets -> observation.targets``,
 ``target_mask -> observation.target_mask``, ``ego_map -> observation.ego_map`` (LeRobot's
 ``preprocess_observation`` passes the extra keys through as ``observation.<key>``).
+
+``pc_success`` in ``eval_info.json`` follows the env's success rule (envs/episode_summary.py), read from
+``info["is_success"]`` on the last step. LeRobot 0.6.1 writes nothing else from ``info`` into
+``eval_info.json`` (its schema is fixed: rewards, successes, video paths), so the paper's per-episode
+metrics go through the one hook an env config has, ``create_envs``: with
+``--env.episode_metrics_path=FILE.jsonl`` every sub-env appends one JSON line per episode (docs/
+evaluation_in_lerobot.md).
 """
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -32,6 +41,35 @@ class _ConsumeRolloutOption(gym.Wrapper):
         if options:
             options = {k: v for k, v in options.items() if k != NEW_ROLLOUT_OPTION} or None
         return self.env.reset(seed=seed, options=options)
+
+
+class _EpisodeMetricsLog(gym.Wrapper):
+    """Appends one JSON line per finished episode to ``path``: the reset seed, then the env's
+    ``episode_metrics`` (success, mean NLL / entropy / RMSE, explored fraction, collision ending).
+
+    It sits below FreezeAfterEpisodeEnd, so the replayed terminal steps and the absorbed autoresets
+    never reach it: one line per real episode. Each line is one ``write`` in append mode, so the
+    worker processes of an AsyncVectorEnv can share the file.
+    """
+
+    def __init__(self, env: gym.Env, path: Path) -> None:
+        super().__init__(env)
+        self.path = path
+        self._seed: int | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        self._seed = seed
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action: Any) -> Any:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if terminated or truncated:
+            # A TimeLimit shorter than the env's own limit truncates without the env knowing.
+            metrics = info.get("episode_metrics") or self.env.unwrapped.episode_metrics()  # type: ignore[attr-defined]
+            line = json.dumps({"seed": self._seed, **metrics}) + "\n"
+            with self.path.open("a", encoding="utf-8") as fh:
+                fh.write(line)
+        return obs, reward, terminated, truncated, info
 
 
 class _FixedSizeRender(gym.Wrapper):
@@ -93,6 +131,9 @@ class MattTrackingEnvConfig(EnvConfig):
     render_mode: ``rgb_array`` so lerobot-eval writes videos. video_size: side of the square video
     frames. env_kwargs: passed to the env constructor
     (e.g. the map or the parameter preset; see envs/tracking_env.py).
+    episode_metrics_path: a ``.jsonl`` file (rewritten by every ``create_envs``) that gets one line per
+    finished episode: ``seed`` (LeRobot's ``--seed`` + the episode index) and the env's
+    ``episode_metrics``. None (default): no file.
     """
 
     task: str | None = _TASK
@@ -103,6 +144,7 @@ class MattTrackingEnvConfig(EnvConfig):
     render_mode: str = "rgb_array"
     video_size: int = 384
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    episode_metrics_path: Path | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=_features_map)
 
@@ -141,26 +183,35 @@ class MattTrackingEnvConfig(EnvConfig):
     def create_envs(
         self, n_envs: int, use_async_envs: bool = False
     ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
-        """Like EnvConfig.create_envs, plus LeRobot's FreezeAfterEpisodeEnd on every sub-env.
+        """Like EnvConfig.create_envs, plus LeRobot's FreezeAfterEpisodeEnd on every sub-env (and the
+        episode-metrics log when ``episode_metrics_path`` is set).
 
         Without the freeze, SAME_STEP autoreset starts a new episode (a new procedural map of another size)
         on the last step, so the rendered frames of one episode differ in shape and the video fails.
         """
-        gym_id, kwargs, checker, size = (
+        gym_id, kwargs, checker, size, log_path = (
             self.gym_id,
             self.gym_kwargs,
             self.disable_env_checker,
             self.video_size,
+            self.episode_metrics_path,
         )
         if gym_id not in gym.registry:
             raise gym.error.NameNotFound(f"gym id {gym_id!r} is not registered; import lerobot_matt first")
+        if log_path is not None:
+            log_path = Path(log_path)
+            log_path.parent.mkdir(parents=True, exist_ok=True)
+            log_path.write_text("", encoding="utf-8")
 
         def make_one() -> gym.Env:
             env = gym.make(gym_id, disable_env_checker=checker, **kwargs)
             # gym.make consumes max_episode_steps for its TimeLimit (what LeRobot's rollout reads); the env
             # has its own limit of the same name, kept equal so an episode_length > 1000 is honoured.
             env.unwrapped.max_episode_steps = kwargs["max_episode_steps"]  # type: ignore[attr-defined]
-            return FreezeAfterEpisodeEnd(_FixedSizeRender(_ConsumeRolloutOption(env), size))
+            inner: gym.Env = _ConsumeRolloutOption(env)
+            if log_path is not None:
+                inner = _EpisodeMetricsLog(inner, log_path)
+            return FreezeAfterEpisodeEnd(_FixedSizeRender(inner, size))
 
         fns = [make_one for _ in range(n_envs)]
         autoreset = gym.vector.AutoresetMode.SAME_STEP

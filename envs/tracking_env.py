@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from lerobot_matt.envs.episode_summary import EpisodeLog
 from lerobot_matt.envs.presets import make_params
 from lerobot_matt.envs.rendering import render_frame
 from lerobot_matt.envs.world.ego_map import N_CHANNELS, build_ego_map
@@ -99,6 +100,26 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     the reference evaluation uses 1000); ``TrackingEnv(max_episode_steps=N)`` constructed directly
     truncates by itself.
 
+    **Success.** An episode is a success when every target that exists was detected at least once
+    and the episode did not end in a collision (terminated by one, or frozen at a wall). Tracking has
+    no goal state; finding every target comes first, and collisions are the failure mode the paper
+    reports for the learned policy. How well the targets were tracked is what the NLL, entropy and
+    RMSE measure.
+
+    On the step that ends the episode as far as the env knows (a termination, or its own
+    ``max_episode_steps``, which LeRobot's ``--env.type=matt_tracking`` sets), ``info["is_success"]``
+    holds that verdict (it is False on every other step, so "any step succeeded", LeRobot's rule, reads
+    the final one) and ``info["episode_metrics"]`` the episode's numbers: ``is_success``, ``nll``,
+    ``entropy``, ``rmse`` (the paper's per-step formulas averaged over the episode, spawn state
+    included; ``rmse`` None if nothing was ever detected), ``explored_fraction``,
+    ``targets_detected`` / ``n_targets``, ``collision_terminated``, ``collision_freeze`` and ``steps``.
+    Behind a ``TimeLimit`` wrapper the env does not see the truncation: read
+    ``env.unwrapped.episode_metrics()`` after it.
+
+    Every step's ``info`` also carries the per-step ``metrics`` (``rmse``, ``nll``, ``entropy``,
+    ``n_detected``), ``collided``, ``frozen``, ``explored_fraction`` and the beliefs / ground truth
+    (``mu``, ``cov``, ``detected``, ``detected_now``, ``lost_now``, ``target_pos``, ``target_exists``).
+
     ## Arguments
     ``gymnasium.make("lerobot_matt/Tracking-v0", map="procedural", preset="paper", params=None,
     num_targets=None, n_slots=None, collision_mode=None, render_mode=None,
@@ -174,6 +195,7 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._state: WorldState | None = None
         self._occ: OccupancyMap | None = self._base_map
         self._terminated = False
+        self._episode = EpisodeLog()
 
     # ------------------------------------------------------------------ public state (CONTRACT.md)
     @property
@@ -221,7 +243,11 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         )
         # Only now that everything is valid does the env change.
         self._occ, self._state, self._terminated = occ, state, False
-        return self._observation(), self._info()
+        pos = self._target_pos()
+        m = self._step_metrics(pos)
+        self._episode.clear()
+        self._episode.append(m)
+        return self._observation(), self._info(m, pos)
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         if self._state is None:
@@ -237,7 +263,25 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._terminated = result.terminated
         limit = self.max_episode_steps
         truncated = limit is not None and not result.terminated and self._state.step >= limit
-        return self._observation(), self._reward(), result.terminated, truncated, self._info()
+        pos = self._target_pos()
+        m = self._step_metrics(pos)
+        self._episode.append(m)
+        info = self._info(m, pos)
+        if result.terminated or truncated:
+            # The last step of the episode, as far as the env knows (see Episode End).
+            info["episode_metrics"] = self.episode_metrics()
+            info["is_success"] = info["episode_metrics"]["is_success"]
+        return self._observation(), self._reward(), result.terminated, truncated, info
+
+    def episode_metrics(self) -> dict[str, Any]:
+        """Success and per-episode metrics of the episode so far (``envs.episode_summary``).
+
+        The env adds them to the info of the step that ends the episode; call this after a truncation
+        the env did not see (a ``TimeLimit`` wrapper above it).
+        """
+        return self._episode.summary(
+            self.world_state, self.world_state.known_count / self.occupancy.n_free, self._terminated
+        )
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         if self.render_mode is None:
@@ -292,15 +336,22 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         det = c[:, 0, 0] * c[:, 1, 1] - c[:, 0, 1] * c[:, 1, 0]
         return float(-REWARD_SCALE * np.log(det).sum())
 
-    def _info(self) -> dict[str, Any]:
+    def _target_pos(self) -> np.ndarray:
+        # Absent slots are 0, not NaN: check_env compares two infos and NaN != NaN would fail its
+        # determinism check.
         s = self.world_state
-        k = s.n_slots
-        exists = s.target_exists
-        # Absent slots are 0, not NaN, and an undefined RMSE is None: check_env compares two infos and
-        # NaN != NaN would fail its determinism check.
-        pos = np.zeros((k, 2))
+        pos = np.zeros((s.n_slots, 2))
         pos[: s.n_targets] = s.target_pos
-        m = step_metrics(pos, exists, s.mu, s.cov, s.detected, self.params.kalman.sigma_bar_px)
+        return pos
+
+    def _step_metrics(self, pos: np.ndarray) -> StepMetrics:
+        s = self.world_state
+        return step_metrics(pos, s.target_exists, s.mu, s.cov, s.detected, self.params.kalman.sigma_bar_px)
+
+    def _info(self, m: StepMetrics, pos: np.ndarray) -> dict[str, Any]:
+        s = self.world_state
+        exists = s.target_exists
+        # An undefined RMSE is None, not NaN, for the same determinism check.
         metrics = {name: getattr(m, name) for name in _METRIC_FIELDS}  # == dataclasses.asdict(m), faster
         if not math.isfinite(metrics["rmse"]):
             metrics["rmse"] = None

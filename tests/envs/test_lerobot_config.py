@@ -1,5 +1,7 @@
 """The LeRobot env config ``matt_tracking``: features, gym kwargs, vector envs, observation mapping."""
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -10,6 +12,7 @@ from lerobot.envs.utils import NEW_ROLLOUT_OPTION, env_to_policy_features, prepr
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 import lerobot_matt  # noqa: F401  (registers matt_tracking)
+from lerobot_matt.envs.episode_summary import EPISODE_METRICS
 from lerobot_matt.envs.lerobot_config import MattTrackingEnvConfig
 
 
@@ -82,3 +85,22 @@ def test_vector_env_rollout_shapes(tracking_env_available: None, use_async: bool
         assert [f.shape for f in vec.call("render")] == [(64, 64, 3), (64, 64, 3)]
     finally:
         vec.close()
+
+
+def test_episode_metrics_log_has_one_line_per_episode(tracking_env_available: None, tmp_path) -> None:
+    log = tmp_path / "eval" / "episode_metrics.jsonl"
+    log.parent.mkdir()
+    log.write_text("a line of an earlier run\n")
+    cfg = MattTrackingEnvConfig(episode_length=3, video_size=64, episode_metrics_path=log)
+    vec = cfg.create_envs(n_envs=2)["matt_tracking"][0]
+    try:
+        vec.reset(seed=[5, 6], options={NEW_ROLLOUT_OPTION: True})
+        for _ in range(5):  # two steps past the end: replayed terminal steps and absorbed autoresets
+            _, _, _, _, info = vec.step(np.zeros((2, 2), dtype=np.float32))
+    finally:
+        vec.close()
+    lines = [json.loads(line) for line in log.read_text().splitlines()]
+    assert [line["seed"] for line in lines] == [5, 6]
+    assert all(line["steps"] == 3 and set(line) == {"seed", *EPISODE_METRICS} for line in lines)
+    # What LeRobot's rollout reads: the final step's is_success, per sub-env.
+    assert info["final_info"]["is_success"].tolist() == [line["is_success"] for line in lines]
