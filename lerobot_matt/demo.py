@@ -3,7 +3,9 @@
 Stage 1 (here): one random-walk episode of the tracking env with a rendered PNG and a JSON metrics
 summary. Stages 2-5 (``lerobot_matt.demo_pipeline``): build an expert dataset, train ``matt_diff``
 briefly with ``lerobot-train``, evaluate it with ``lerobot-eval`` and with ``lerobot-matt evaluate`` on
-a held-out procedural map. ``--env-only`` stops after stage 1.
+a held-out procedural map. At the end: ``index.html`` in the output folder (the video, the figures and
+the results table; opens from disk) and a 5-line summary (``lerobot_matt.demo_report``).
+``--env-only`` stops after stage 1.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def run_demo(out_dir: Path = DEFAULT_OUT, seed: int = 0, steps: int = 300) -> di
     )
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
-    total_reward, rmse, nll, ent = 0.0, [], [], []
+    total_reward = 0.0
     n_steps = 0
     heading = rng.uniform(-math.pi, math.pi)
     while True:
@@ -54,32 +56,21 @@ def run_demo(out_dir: Path = DEFAULT_OUT, seed: int = 0, steps: int = 300) -> di
             heading = rng.uniform(-math.pi, math.pi)
         n_steps += 1
         total_reward += float(reward)
-        m = info["metrics"]
-        if m["rmse"] is not None:
-            rmse.append(m["rmse"])
-        nll.append(m["nll"])
-        ent.append(m["entropy"])
         if terminated or truncated:
             break
     frame = env.render()
-    state = env.unwrapped.world_state  # type: ignore[attr-defined]
+    # The TimeLimit above the env truncated the episode, so the env's metrics are asked for.
+    episode = env.unwrapped.episode_metrics()  # type: ignore[attr-defined]
     occ = env.unwrapped.occupancy  # type: ignore[attr-defined]
     env.close()
     out_dir.mkdir(parents=True, exist_ok=True)
     png = out_dir / "env_demo.png"
     Image.fromarray(np.asarray(frame)).save(png)
-    finite_rmse = rmse
     summary: dict[str, Any] = {
         "seed": seed,
         "map_size_wh": [occ.width, occ.height],
-        "steps": n_steps,
-        "n_targets": state.n_targets,
-        "targets_ever_detected": int(state.ever_detected.sum()),
-        "explored_fraction": info["explored_fraction"],
         "return": total_reward,
-        "mean_rmse_when_detected": float(np.mean(finite_rmse)) if finite_rmse else None,
-        "mean_nll": float(np.mean(nll)),
-        "mean_entropy": float(np.mean(ent)),
+        **episode,  # success, mean NLL / entropy / RMSE, explored fraction, targets found, steps
         "render": str(png),
     }
     metrics_path = out_dir / "env_demo_metrics.json"
@@ -105,17 +96,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"metrics summary: {summary['metrics']}")
     print(
         f"{summary['steps']} steps on a {summary['map_size_wh'][0]}x{summary['map_size_wh'][1]} px map, "
-        f"{summary['targets_ever_detected']}/{summary['n_targets']} targets detected, "
+        f"{summary['targets_detected']}/{summary['n_targets']} targets detected, "
         f"explored {100 * summary['explored_fraction']:.1f} %"
     )
     if args.env_only:
         return 0
     from lerobot_matt.demo_pipeline import DemoConfig, run_pipeline
+    from lerobot_matt.demo_report import build_report
 
-    where = run_pipeline(DemoConfig(out=args.out, seed=args.seed), fresh=args.fresh)
-    print(f"\nmake demo finished in {(time.perf_counter() - t0) / 60:.1f} min. Outputs:")
-    for name, path in where.items():
-        print(f"  {name:13s} {path}")
+    done = run_pipeline(DemoConfig(out=args.out, seed=args.seed), fresh=args.fresh)
+    lines = build_report(
+        args.out / "index.html",
+        done.evaluations,
+        done.lerobot_evals,
+        figures=[("Stage 1: one random-walk episode of the env", Path(summary["render"]))],
+        links=[
+            ("dataset card", done.dataset / "README.md"),
+            ("trained checkpoint (config)", done.checkpoint / "config.json"),
+            ("stage 1 metrics", Path(summary["metrics"])),
+        ],
+    )
+    print(f"\nmake demo finished in {(time.perf_counter() - t0) / 60:.1f} min.")
+    print("\n".join(lines))
     return 0
 
 

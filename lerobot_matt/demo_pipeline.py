@@ -5,9 +5,13 @@ Stages, each the command a user would type (printed before it runs):
 1. one env episode with a rendered frame (``lerobot_matt.demo.run_demo``);
 2. ``lerobot-matt build-dataset``: the three experts on procedural floor plans;
 3. ``lerobot-train --config_path=<cpu preset>``: ``matt_diff`` for a few hundred steps;
-4. ``lerobot-eval --env.type=matt_tracking``: LeRobot's own evaluation (videos, ``eval_info.json``);
+4. ``lerobot-eval --env.type=matt_tracking``: LeRobot's own evaluation (videos, ``eval_info.json``
+   with ``pc_success``, and the per-episode metrics in ``episode_metrics.jsonl``);
 5. ``lerobot-matt evaluate``: the paper's metrics on a held-out procedural map (a generator seed the
    dataset never used), against the frontier expert and a stationary agent.
+
+``lerobot_matt.demo`` then writes ``index.html`` from what stages 4 and 5 wrote
+(``lerobot_matt.demo_report``).
 
 Sized to finish within 20 minutes on 2 CPU cores. A stage that fails stops the demo with its exit code
 and the command that failed; finished stages are not redone when their outputs exist (``--fresh`` to
@@ -20,7 +24,7 @@ import shutil
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_matt.policies.matt_diff.presets import preset_path
@@ -59,6 +63,17 @@ class DemoConfig:
                 raise ValueError(f"DemoConfig.{name} must be a positive int, got {value!r}")
 
 
+@dataclass(frozen=True)
+class PipelineOutputs:
+    """Where the stages wrote. The report reads every ``lerobot-eval`` run and every evaluation listed
+    here, so a stage added to the pipeline only has to append its output file."""
+
+    dataset: Path
+    checkpoint: Path
+    lerobot_evals: list[Path] = field(default_factory=list)  # eval_info.json of each lerobot-eval run
+    evaluations: list[Path] = field(default_factory=list)  # results.json of each lerobot-matt evaluate
+
+
 def _bin(name: str) -> str:
     # The console scripts live next to the interpreter running the demo (the project's .venv).
     candidate = Path(sys.executable).with_name(name)
@@ -74,7 +89,7 @@ def _run(stage: str, cmd: list[str]) -> None:
     print(f"=== {stage}: done in {time.perf_counter() - t0:.0f} s", flush=True)
 
 
-def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> dict[str, Path]:
+def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> PipelineOutputs:
     """Run stages 2-5 (stage 1 is ``run_demo``) and return where their outputs are."""
     out = cfg.out.resolve()
     dataset, train, lerobot_eval, matt_eval = (
@@ -136,6 +151,7 @@ def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> dict[str, Path]:
                 f"--eval.n_episodes={cfg.eval_episodes}",
                 f"--eval.batch_size={cfg.eval_episodes}",
                 "--policy.device=cpu",
+                f"--env.episode_metrics_path={lerobot_eval / 'episode_metrics.jsonl'}",
                 f"--output_dir={lerobot_eval}",
             ],
         )
@@ -155,11 +171,9 @@ def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> dict[str, Path]:
                 f"--out={matt_eval}",
             ],
         )
-    return {
-        "dataset": dataset,
-        "checkpoint": checkpoint,
-        "lerobot_eval": lerobot_eval / "eval_info.json",
-        "videos": lerobot_eval / "videos",
-        "table": matt_eval / "results.md",
-        "plots": matt_eval,
-    }
+    return PipelineOutputs(
+        dataset=dataset,
+        checkpoint=checkpoint,
+        lerobot_evals=[lerobot_eval / "eval_info.json"],
+        evaluations=[matt_eval / "results.json"],
+    )
