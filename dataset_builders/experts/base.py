@@ -63,7 +63,7 @@ class Expert(ABC):
             # The grid (and its lazily built OMPL planners) is reused across episodes on one map.
             self.grid = PlanningGrid(free, dist, self.params.grid)
             self.nav = Navigator(self.grid, self.params, momentum)
-            self.explorer = FrontierExplorer(self.grid, self.params.frontier)
+            self.explorer = FrontierExplorer(self.grid, self.params.frontier, self.nav.path_lengths)
             self.tracker = Tracker(self.grid, self.nav, self.params.track)
             self._grid_key = key
         assert self.nav is not None and self.explorer is not None and self.tracker is not None
@@ -73,6 +73,7 @@ class Expert(ABC):
         for planner in self.nav._planners.values():
             planner.stats.query_ms.clear()
             planner.stats.query_cpu_ms.clear()
+            planner.stats.search_ms.clear()
         self.explorer.reset(rng)
         self.tracker.reset()
         self.mode = EXPLORE
@@ -107,6 +108,13 @@ class Expert(ABC):
 
     def explore_action(self, view: ExpertView) -> np.ndarray:
         assert self.nav is not None and self.explorer is not None
+        look = self.explorer.look_target(view)
+        if look is not None:
+            # Turn the FoV (it follows the motion) onto the frontier just reached: a small step toward it.
+            d = look - view.xy
+            n = float(np.hypot(*d))
+            step = d / n * min(self.params.frontier.look_px, n) if n > 1e-6 else np.zeros(2)
+            return self.nav.follower.safe(view.xy, np.asarray(view.velocity), step)
         goal = self.explorer.goal(view)
         action, status = self.nav.step(view.xy, np.asarray(view.velocity), goal)
         self.explorer.notify(status)
@@ -125,3 +133,13 @@ class Expert(ABC):
     @property
     def rrt_query_cpu_ms(self) -> list[float]:
         return self.nav.rrt_query_cpu_ms if self.nav is not None else []
+
+    @property
+    def search_cpu_ms(self) -> list[float]:
+        """CPU time [ms] of each grid search this episode (empty with RRT*)."""
+        return [ms for p in self.nav._planners.values() for ms in p.stats.search_ms] if self.nav else []
+
+    @property
+    def fallback_counts(self) -> dict[str, int]:
+        """Fallbacks of this episode per kind (``Navigator.warn``)."""
+        return dict(self.nav.fallback_counts) if self.nav is not None else {}

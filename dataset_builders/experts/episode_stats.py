@@ -59,7 +59,10 @@ class EpisodeStats:
     episode_cpu_s: float
     rrt_ms: list[float] = field(default_factory=list)
     rrt_cpu_ms: list[float] = field(default_factory=list)
+    search_cpu_ms: list[float] = field(default_factory=list)
     fallbacks: int = 0
+    fallback_counts: dict[str, int] = field(default_factory=dict)
+    decisions: int = 0
 
 
 class EpisodeRecorder:

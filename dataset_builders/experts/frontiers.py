@@ -1,9 +1,12 @@
 """Frontier detection, clustering and scoring on coarse planning cells (pure functions on arrays).
 
-The paper's frontier is the interface between explored free space and unexplored free space. We
-detect it where the agent can stand: reachable planning cells (the agent's connected region of the
-eroded grid) that are at least partly explored and lie within ``detect_radius_px`` of unexplored free
-pixels. Working on coarse cells keeps a full detection at about a millisecond on the paper's maps.
+The paper's frontier is the interface between explored free space and unexplored free space: the
+explored free pixels with an unexplored free 4-neighbour. We detect it where the agent can stand:
+reachable planning cells (the agent's connected region of the eroded grid) that are at least partly
+explored and lie within ``detect_radius_px`` of interface pixels. (The legacy detector took any
+unexplored free pixel within that radius, which on plans with thin walls includes the corridor behind
+the wall, a frontier that no amount of driving reveals.) Working on coarse cells keeps a full
+detection at about a millisecond on the paper's maps.
 """
 
 from __future__ import annotations
@@ -41,24 +44,33 @@ class CoarseMaps:
     known: np.ndarray  # (Hc, Wc) explored free pixels per cell
     visits: np.ndarray  # (Hc, Wc) mean visit count per cell
     gain: np.ndarray  # (Hc, Wc) unexplored free pixels in the gain window around each cell
+    interface: np.ndarray  # (Hc, Wc) explored free pixels with an unexplored free 4-neighbour
 
 
 def coarse_maps(
     free: np.ndarray, known: np.ndarray, visits: np.ndarray, cell: int, gain_radius_px: float
 ) -> CoarseMaps:
-    unknown = block_sum(free & ~known, cell)
+    unknown_px = free & ~known
+    unknown = block_sum(unknown_px, cell)
+    # Slivers of 1-2 px along walls that the FoV grazes are no frontier: no pose reveals them.
+    solid = cv2.morphologyEx(unknown_px.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     known_c = block_sum(known, cell)
     visits_c = block_sum(visits, cell) / float(cell * cell)
     k = 2 * round(gain_radius_px / cell) + 1
     gain = cv2.boxFilter(unknown, -1, (k, k), normalize=False, borderType=cv2.BORDER_CONSTANT)
-    return CoarseMaps(unknown, known_c, visits_c, gain)
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    touching = cv2.dilate(solid, cross) > 0
+    interface = block_sum(touching & known & free, cell)
+    return CoarseMaps(unknown, known_c, visits_c, gain, interface)
 
 
 def detect_frontiers(
-    maps: CoarseMaps, reachable: np.ndarray, cell: int, detect_radius_px: float
+    maps: CoarseMaps, reachable: np.ndarray, cell: int, detect_radius_px: float, interface: bool = True
 ) -> np.ndarray:
-    """(Hc, Wc) bool: reachable, partly explored cells near unexplored free space."""
-    near = cv2.dilate((maps.unknown > 0).astype(np.uint8), _disk(int(np.ceil(detect_radius_px / cell)))) > 0
+    """(Hc, Wc) bool: reachable, partly explored cells near the explored/unexplored interface (or,
+    with ``interface=False``, the legacy test: near any unexplored free pixel)."""
+    source = maps.interface if interface else maps.unknown
+    near = cv2.dilate((source > 0).astype(np.uint8), _disk(int(np.ceil(detect_radius_px / cell)))) > 0
     return reachable & near & (maps.known > 0)
 
 
@@ -70,6 +82,7 @@ class Candidate:
     score: float
     gain_px: float
     cluster_cells: int
+    look: np.ndarray | None = None  # the interface point to face on arrival (fine px)
 
 
 def _penalty(xs: np.ndarray, ys: np.ndarray, points: list[np.ndarray], radius: float) -> np.ndarray:
@@ -87,14 +100,16 @@ def cell_scores(
     cell: int,
     params: FrontierParams,
     tabu: list[np.ndarray],
+    lengths: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Scores S = w_dist*d/100 + w_visit*log(1+v) - w_gain*gain_fraction + w_tabu*[near tabu] of cells.
 
+    ``d`` is the path length from ``lengths`` (Hc, Wc) when given, else the straight-line distance.
     Returns (score, fine x, fine y) arrays.
     """
     fx = (cx + 0.5) * cell - 0.5
     fy = (cy + 0.5) * cell - 0.5
-    d = np.hypot(fx - xy_agent[0], fy - xy_agent[1])
+    d = lengths[cy, cx] if lengths is not None else np.hypot(fx - xy_agent[0], fy - xy_agent[1])
     k = 2 * round(params.gain_radius_px / cell) + 1
     gain_frac = maps.gain[cy, cx] / float(k * k * cell * cell)
     visits = maps.visits[cy, cx]
@@ -114,6 +129,7 @@ def frontier_candidates(
     cell: int,
     params: FrontierParams,
     tabu: list[np.ndarray],
+    lengths: np.ndarray | None = None,
 ) -> list[Candidate]:
     """Cluster frontier cells (8-connected) and return each cluster's best cell, best first."""
     n, labels, stats, _ = cv2.connectedComponentsWithStats(frontier.astype(np.uint8), connectivity=8)
@@ -126,19 +142,47 @@ def frontier_candidates(
     if not keep.any():
         return []
     cx, cy, lab = cx[keep], cy[keep], lab[keep]
-    score, fx, fy = cell_scores(maps, cx, cy, xy_agent, cell, params, tabu)
-    order = np.lexsort((score, lab))  # by cluster, then score
-    first = np.ones(order.shape, dtype=bool)
-    first[1:] = lab[order][1:] != lab[order][:-1]
-    best = order[first]
+    score, fx, fy = cell_scores(maps, cx, cy, xy_agent, cell, params, tabu, lengths)
+    if params.interface:
+        # The cluster's goal is its cell nearest the interface: driving there turns the FoV (which
+        # follows the motion) onto the unexplored side, e.g. through a door beside a corridor's end.
+        # Goals that failed or revealed nothing (tabu) come last, or one unrevealable corner would hold
+        # the whole cluster's goal.
+        to_interface = cv2.distanceTransform((maps.interface <= 0).astype(np.uint8), cv2.DIST_L2, 3)
+        tabu_hits = _penalty(fx, fy, tabu, params.tabu_radius_px)
+        key = to_interface[cy, cx] + 1e3 * tabu_hits
+        best = _first_per_cluster(lab, key, score)
+        # A cluster whose best goal already failed or revealed nothing ``max_tabu`` times is exhausted
+        # for now (the tabu list is short, so it comes back later, approached from elsewhere).
+        best = best[tabu_hits[best] < params.max_tabu]
+        if best.size == 0:
+            return []
+        iy, ix = np.nonzero(maps.interface > 0)
+        near = np.argmin((ix[None, :] - cx[best, None]) ** 2 + (iy[None, :] - cy[best, None]) ** 2, axis=1)
+        looks = np.stack([(ix[near] + 0.5) * cell - 0.5, (iy[near] + 0.5) * cell - 0.5], axis=1)
+    else:
+        best = _first_per_cluster(lab, score)
+        looks = None
     out = [
         Candidate(
-            np.array([fx[i], fy[i]]), float(score[i]), float(maps.gain[cy[i], cx[i]]), int(sizes[lab[i]])
+            np.array([fx[i], fy[i]]),
+            float(score[i]),
+            float(maps.gain[cy[i], cx[i]]),
+            int(sizes[lab[i]]),
+            None if looks is None else looks[k],
         )
-        for i in best
+        for k, i in enumerate(best)
     ]
     out.sort(key=lambda c: c.score)
     return out
+
+
+def _first_per_cluster(lab: np.ndarray, key: np.ndarray, tie: np.ndarray | None = None) -> np.ndarray:
+    """Index of the smallest ``key`` (then ``tie``) of each cluster, in cluster-label order."""
+    order = np.lexsort((key, lab) if tie is None else (tie, key, lab))
+    first = np.ones(order.shape, dtype=bool)
+    first[1:] = lab[order][1:] != lab[order][:-1]
+    return order[first]
 
 
 def revisit_candidates(

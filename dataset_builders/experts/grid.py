@@ -1,7 +1,11 @@
-"""Planning grid: the known free space eroded by footprint + safety margin, on coarse cells.
+"""Planning grid: the known free space eroded by the footprint (+ a safety margin), on coarse cells.
 
-Several erosion levels are kept (the full margin first, then the relaxed ones) so that an agent
-spawned in a gap narrower than the margin, or a goal in a narrow place, still gets a plan.
+With ``adaptive_margin`` (the default) there is one level, eroded by the footprint alone, and a
+per-cell cost that grows as the clearance falls below footprint + safety margin: planned paths keep
+the full margin where space allows and shrink it toward the footprint in narrow passages. The cell is
+the coarsest of ``coarse_cell`` / ``cell`` that keeps the plan connected (4 px on roomy plans, 2 px on
+tight ones). Without it (the legacy experts) several fixed erosion levels are kept (the full margin
+first, then the relaxed ones) so that an agent in a gap narrower than the margin still gets a plan.
 Coordinates: world pixels (x right, y down, pixel j centred at x = j). Coarse cell c covers pixels
 [c * cell, (c + 1) * cell); the continuous coarse coordinate of x is u = (x + 0.5) / cell.
 """
@@ -25,6 +29,7 @@ class GridLevel:
     valid: np.ndarray
     labels: np.ndarray
     flat: list[bool]
+    cost: np.ndarray  # (Hc, Wc) float64 traversal cost per unit length (1 = full margin), inf if invalid
     _coords: dict[int, np.ndarray] = field(default_factory=dict)
 
     def coords(self, component: int) -> np.ndarray:
@@ -36,13 +41,51 @@ class GridLevel:
         return self._coords[component]
 
 
-def _block_all(mask: np.ndarray, cell: int) -> np.ndarray:
-    h, w = mask.shape
+def _block_min(values: np.ndarray, cell: int) -> np.ndarray:
+    """Minimum of ``values`` over ``cell`` x ``cell`` blocks, padded with 0 (outside the map)."""
+    h, w = values.shape
     hc, wc = -(-h // cell), -(-w // cell)
-    padded = np.zeros((hc * cell, wc * cell), dtype=bool)
-    padded[:h, :w] = mask
-    out = np.asarray(padded.reshape(hc, cell, wc, cell).all(axis=(1, 3)), dtype=bool)
+    padded = np.zeros((hc * cell, wc * cell), dtype=values.dtype)
+    padded[:h, :w] = values
+    out: np.ndarray = padded.reshape(hc, cell, wc, cell).min(axis=(1, 3))
     return out
+
+
+def _largest_label(valid: np.ndarray) -> np.ndarray:
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(valid.astype(np.uint8), connectivity=4)
+    if n <= 1:
+        return np.zeros_like(valid)
+    return np.asarray(labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA])), dtype=bool)
+
+
+def choose_cell(clearance_map: np.ndarray, params: GridParams) -> int:
+    """The planning cell of a plan: ``coarse_cell`` on roomy plans, ``cell`` on tight ones.
+
+    A plan is roomy when its footprint region stays connected at the full margin (every passage keeps
+    it). A tight plan of at most ``fine_max_px`` free pixels gets the fine cell (paths through narrow
+    passages need it to stay on their middle); a larger one keeps the coarse cell if that loses no
+    passage: every pixel with clearance >= footprint + coarse_cell * sqrt 2 lies in a valid coarse
+    cell, and if such pixels of the footprint's region fall outside the largest coarse region, a passage
+    the footprint can use was lost at the coarse cell.
+    """
+    c, r = params.coarse_cell, params.footprint_radius
+    if c == params.cell:
+        return c
+    fine = _largest_label(clearance_map >= r)
+    wide = fine & (clearance_map >= r + params.safety_margin)
+    n_wide = int(np.count_nonzero(wide))
+    if n_wide and np.count_nonzero(wide & _largest_label(wide)) >= params.keep_fraction * n_wide:
+        return c
+    if int(np.count_nonzero(clearance_map > 0)) <= params.fine_max_px:
+        return params.cell
+    inner = fine & (clearance_map >= r + c * np.sqrt(2.0))
+    n_inner = int(np.count_nonzero(inner))
+    if n_inner == 0:
+        return params.cell
+    coarse = _largest_label(_block_min(clearance_map, c) >= r)
+    up = np.repeat(np.repeat(coarse, c, axis=0), c, axis=1)[: inner.shape[0], : inner.shape[1]]
+    kept = int(np.count_nonzero(inner & up)) / n_inner
+    return c if kept >= params.keep_fraction else params.cell
 
 
 class PlanningGrid:
@@ -55,19 +98,29 @@ class PlanningGrid:
         self.free = np.ascontiguousarray(free, dtype=bool)
         self.dist = np.ascontiguousarray(dist, dtype=np.float32)
         self.height, self.width = free.shape
-        self.cell = params.cell
         h, w = free.shape
         # Distance to the map border, so that planned positions never leave the map.
         ys, xs = np.mgrid[0:h, 0:w]
         border = np.minimum(np.minimum(xs, w - 1 - xs), np.minimum(ys, h - 1 - ys)).astype(np.float32) + 1.0
         clearance_map = np.minimum(self.dist, border)
+        self.cell = choose_cell(clearance_map, params)
+        cell_clearance = _block_min(clearance_map, self.cell).astype(np.float64)
+        r, m = params.footprint_radius, params.safety_margin
+        margins = (0.0,) if params.adaptive_margin else (m, *params.relaxed_margins)
         self.levels: list[GridLevel] = []
-        for margin in (params.safety_margin, *params.relaxed_margins):
-            clearance = params.footprint_radius + margin
-            valid = _block_all(clearance_map >= clearance, self.cell)
+        for margin in margins:
+            clearance = r + margin
+            valid = cell_clearance >= clearance
             _, labels = cv2.connectedComponents(valid.astype(np.uint8), connectivity=4)
+            cost = np.full(valid.shape, np.inf)
+            if params.adaptive_margin and m > 0:
+                # Quadratic in the margin shortfall: 1 + w at the footprint, 1 from the full margin on.
+                short = np.clip((r + m - cell_clearance) / m, 0.0, 1.0)
+                cost[valid] = 1.0 + params.clearance_weight * short[valid] ** 2
+            else:
+                cost[valid] = 1.0
             self.levels.append(
-                GridLevel(margin, clearance, valid, labels.astype(np.int32), valid.ravel().tolist())
+                GridLevel(margin, clearance, valid, labels.astype(np.int32), valid.ravel().tolist(), cost)
             )
 
     # ---- coordinates -------------------------------------------------------------------------
@@ -153,6 +206,15 @@ class PlanningGrid:
     def line_of_sight(self, a: np.ndarray, b: np.ndarray) -> bool:
         """No obstacle pixel on segment a-b (visibility through the known ground-truth map)."""
         return self.segment_clear(a, b, 0.5)
+
+    def clearance_along(self, points: np.ndarray) -> np.ndarray:
+        """(N,) obstacle distance [px] of the pixels under ``points`` (N, 2) (0 outside the map)."""
+        pts = np.rint(np.asarray(points, dtype=np.float64)).astype(np.int64)
+        x, y = pts[:, 0], pts[:, 1]
+        inside = (x >= 0) & (y >= 0) & (x < self.width) & (y < self.height)
+        out = np.zeros(pts.shape[0], dtype=np.float64)
+        out[inside] = self.dist[y[inside], x[inside]]
+        return out
 
     def clearance_at(self, xy: np.ndarray) -> float:
         """Obstacle distance [px] of the pixel under ``xy`` (0 outside the map)."""

@@ -1,20 +1,24 @@
-"""Goal -> path -> action: RRT* planning on the eroded grid, replanning triggers and fallbacks.
+"""Goal -> path -> action: planning on the eroded grid, replanning triggers and fallbacks.
 
 Replans only when needed (no path, the goal moved, the agent left its path, the path is finished),
-uses a straight segment when it is valid (no RRT* query), simplifies RRT* paths by greedy
-shortcutting, and falls back instead of failing: off-map or invalid goals go to the nearest reachable
-cell, starts outside the planning grid go to the nearest valid cell (or up the clearance gradient),
-narrow places use the relaxed margins. Every fallback logs a warning once per episode and kind.
+uses a straight segment when it is valid (no search), simplifies paths by greedy shortcutting that
+never takes a path closer to the walls than the safety margin or the passage it came through, and
+falls back instead of failing: off-map or invalid goals go to the nearest reachable cell, starts
+outside the planning grid go to the nearest valid cell (or up the clearance gradient), and with the
+legacy fixed margins narrow places use the relaxed levels. Fallbacks are counted per kind
+(``fallback_counts``) and logged at DEBUG; the callers report the counts.
 """
 
 from __future__ import annotations
 
 import logging
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
 from .grid import PlanningGrid
+from .grid_planner import GridPathPlanner
 from .params import ExpertParams
 from .path_follower import PathFollower
 from .rrt_star import RrtStarPlanner
@@ -31,15 +35,31 @@ class NavStatus:
     replanned: bool = False
 
 
+_SHORTCUT_WINDOW = 24  # vertices looked ahead per shortcut (bounds the work on long grid paths)
+
+
 def shortcut(grid: PlanningGrid, level: int, path: np.ndarray) -> np.ndarray:
-    """Greedy string pulling: from each kept vertex jump to the farthest vertex in straight sight."""
-    if path.shape[0] <= 2:
+    """Greedy string pulling: from each kept vertex jump to the farthest vertex (within a window) in
+    straight sight on the level. With the adaptive margin a jump must also keep the clearance the path
+    had between its ends (up to footprint + safety margin), so shortcuts never hug a wall the path
+    kept away from, even when they start in a narrow place."""
+    n = path.shape[0]
+    if n <= 2:
         return path
+    target = grid.params.footprint_radius + grid.params.safety_margin
+    adaptive = grid.params.adaptive_margin
+    floor = np.minimum(grid.clearance_along(path), target) if adaptive else None
     out = [path[0]]
-    i, n = 0, path.shape[0]
+    i = 0
     while i < n - 1:
-        j = n - 1
-        while j > i + 1 and not grid.segment_valid(level, path[i], path[j]):
+        j = min(n - 1, i + _SHORTCUT_WINDOW) if adaptive else n - 1
+        while j > i + 1:
+            if grid.segment_valid(level, path[i], path[j]) and (
+                floor is None
+                or j == i + 1
+                or grid.segment_clear(path[i], path[j], float(floor[i + 1 : j].min()) - 1e-3)
+            ):
+                break
             j -= 1
         out.append(path[j])
         i = j
@@ -53,33 +73,57 @@ class Navigator:
         self.grid = grid
         self.params = params
         self.follower = PathFollower(grid, params.follower, momentum)
-        self._planners: dict[int, RrtStarPlanner] = {}
+        self._planners: dict[int, GridPathPlanner | RrtStarPlanner] = {}
         self._rng: np.random.Generator = np.random.default_rng(0)
         self.path_goal: np.ndarray | None = None
         self.requested_goal: np.ndarray | None = None
         self.level = 0
-        self._warned: set[str] = set()
+        self.fallback_counts: Counter[str] = Counter()
         self.n_replans = 0
         self.n_straight = 0
         self.n_fallbacks = 0
         self._calls = 0
         self._failed: tuple[np.ndarray, int] | None = None
+        self._still = 0
+        self._last_pos: np.ndarray | None = None
 
     def reset(self, rng: np.random.Generator) -> None:
         self._rng = rng
         self.path_goal = None
         self.requested_goal = None
         self.follower.path = None
-        self._warned = set()
+        self.fallback_counts = Counter()
         self.n_replans = self.n_straight = self.n_fallbacks = 0
         self._calls = 0
         self._failed = None
+        self._still = 0
+        self._last_pos = None
 
-    def planner(self, level: int) -> RrtStarPlanner:
+    def planner(self, level: int) -> GridPathPlanner | RrtStarPlanner:
         if level not in self._planners:
             lv = self.grid.levels[level]
-            self._planners[level] = RrtStarPlanner(lv.valid, lv.flat, self.params.rrt, self.grid.cell)
+            if self.params.grid.planner == "grid":
+                self._planners[level] = GridPathPlanner(lv.valid, lv.cost, self.grid.cell)
+            else:
+                self._planners[level] = RrtStarPlanner(lv.valid, lv.flat, self.params.rrt, self.grid.cell)
         return self._planners[level]
+
+    def path_lengths(self, pos: np.ndarray, limit: float = np.inf) -> np.ndarray | None:
+        """(Hc, Wc) cost-weighted path lengths [px] on level 0 from the agent's cell (or the nearest
+        valid one) up to ``limit``, inf where unreachable or farther; None with the RRT* planner or
+        off the grid."""
+        if self.params.grid.planner != "grid":
+            return None
+        g = self.grid
+        start = np.asarray(pos, dtype=np.float64)
+        if not g.is_valid(0, start):
+            near = g.nearest_valid(0, start)
+            if near is None:
+                return None
+            start = near[0]
+        planner = self.planner(0)
+        assert isinstance(planner, GridPathPlanner)
+        return planner.distances(g.to_coarse(start), limit)
 
     @property
     def rrt_query_ms(self) -> list[float]:
@@ -90,12 +134,10 @@ class Navigator:
         return [ms for p in self._planners.values() for ms in p.stats.query_cpu_ms]
 
     def warn(self, kind: str, message: str, *args: object) -> None:
+        """Count a fallback of ``kind`` and log it at DEBUG (a normal event on narrow plans)."""
         self.n_fallbacks += 1
-        if kind not in self._warned:
-            self._warned.add(kind)
-            logger.warning("expert fallback (%s): " + message, kind, *args)
-        else:
-            logger.debug("expert fallback (%s): " + message, kind, *args)
+        self.fallback_counts[kind] += 1
+        logger.debug("expert fallback (%s): " + message, kind, *args)
 
     def clear(self) -> None:
         self.follower.path = None
@@ -130,7 +172,7 @@ class Navigator:
                 return lv, goal
             near = g.nearest_valid(lv, goal, comp)
             if near is not None and near[1] <= snap:
-                if lv == level and near[1] > self.params.grid.cell * 1.5:
+                if lv == level and near[1] > g.cell * 1.5:
                     self.warn(
                         "goal-snapped",
                         "goal (%.0f, %.0f) not plannable; using (%.0f, %.0f)",
@@ -184,6 +226,20 @@ class Navigator:
         if finished:
             status.arrived = True
             self.follower.path = None
+            self._still = 0
+            return action, status
+        self._still = (
+            self._still + 1 if self._last_pos is not None and np.array_equal(pos, self._last_pos) else 0
+        )
+        self._last_pos = pos.copy()
+        if self._still >= self.params.navigator.stall_steps:
+            # The follower cannot make progress on this path (every step refused): give the goal up.
+            self.warn("stalled", "no progress toward (%.0f, %.0f); goal given up", goal[0], goal[1])
+            self._failed = (goal.copy(), self._calls)
+            self.clear()
+            self._still = 0
+            status.failed = True
+            return self.follower.escape(pos, velocity), status
         return action, status
 
     def _recently_failed(self, goal: np.ndarray) -> bool:
@@ -230,7 +286,7 @@ class Navigator:
         self.level = level
         self.path_goal = target
         head = [pos] if not np.array_equal(start, pos) else []
-        if g.segment_valid(level, start, target):
+        if g.segment_valid(level, start, target) and self._keeps_margin(start, target):
             self.n_straight += 1
             self.follower.set_path(np.asarray([*head, start, target]))
             return True
@@ -238,7 +294,7 @@ class Navigator:
         seed = int(self._rng.integers(0, 2**31 - 2))
         coarse = self.planner(level).plan(g.to_coarse(start), g.to_coarse(target), seed)
         if coarse is None:
-            self.warn("rrt-failed", "RRT* found no path to (%.0f, %.0f)", target[0], target[1])
+            self.warn("plan-failed", "no path found to (%.0f, %.0f)", target[0], target[1])
             self.follower.path = None
             return False
         fine = g.to_fine(coarse)
@@ -247,3 +303,13 @@ class Navigator:
             fine[-1] = target
         self.follower.set_path(np.asarray([*head, *shortcut(g, level, fine)]))
         return True
+
+    def _keeps_margin(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """With the adaptive margin, a straight segment must keep footprint + margin, or the clearance
+        of its two ends where they are narrower."""
+        g = self.grid
+        if not g.params.adaptive_margin:
+            return True
+        target = g.params.footprint_radius + g.params.safety_margin
+        floor = min(target, g.clearance_at(a), g.clearance_at(b))
+        return g.segment_clear(a, b, floor - 1e-3)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+PLANNERS = ("grid", "rrt")
+
 
 def _positive(owner: str, name: str, value: float) -> None:
     if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -18,30 +20,58 @@ def _non_negative(owner: str, name: str, value: float) -> None:
 
 @dataclass(frozen=True)
 class GridParams:
-    """Planning grid: free space eroded by footprint + safety margin, then downsampled.
+    """Planning grid: free space eroded by the footprint (+ a safety margin), on coarse cells.
 
     Attributes:
         footprint_radius: radius [px] of a disc that contains the agent's 5x5 px footprint (corners
             rounded to pixels: half-diagonal 3.54 + rounding).
-        safety_margin: extra clearance [px] beyond the footprint for planned paths (issue default 8).
-        cell: planning cell size [px]; a coarse cell is valid only if every pixel in it is valid.
-        relaxed_margins: smaller margins tried, in order, when the agent or the goal has no
-            valid planning cell nearby (narrow gaps); the last one should be 0.
+        safety_margin: clearance [px] beyond the footprint that paths keep where space allows (8).
+        cell: finest planning cell [px]; a coarse cell is valid only if every pixel in it is valid.
+        coarse_cell: the cell of roomy plans (connected at the full margin) and of tight plans larger
+            than ``fine_max_px`` when no passage is lost on it (faster).
+        keep_fraction: share of the wide-open space that must stay connected for those tests.
+        fine_max_px: tight plans up to this many free pixels are planned on ``cell``.
+        adaptive_margin: one grid eroded by the footprint alone, with a cost that rises as the clearance
+            drops below footprint + safety_margin (the margin shrinks in narrow passages); False: fixed
+            erosion levels (safety_margin, then relaxed_margins), the legacy experts.
+        clearance_weight: extra cost per px at the footprint's clearance (adaptive margin).
+        relaxed_margins: smaller fixed margins tried, in order, when the agent or the goal has no valid
+            planning cell nearby (legacy levels only); the last one should be 0.
         snap_radius: how far [px] the start/goal may be moved to the nearest valid cell before the next
-            relaxed margin is tried.
+            level is tried.
+        planner: ``grid`` (Dijkstra on the cost grid) or ``rrt`` (OMPL RRT*, the paper's planner).
     """
 
     footprint_radius: float = 4.5
     safety_margin: float = 8.0
-    cell: int = 4
+    cell: int = 2
+    coarse_cell: int = 4
+    keep_fraction: float = 0.995
+    fine_max_px: int = 400_000
+    adaptive_margin: bool = True
+    clearance_weight: float = 6.0
     relaxed_margins: tuple[float, ...] = (4.0, 0.0)
     snap_radius: float = 40.0
+    planner: str = "grid"
 
     def __post_init__(self) -> None:
         _positive("GridParams", "footprint_radius", self.footprint_radius)
         _non_negative("GridParams", "safety_margin", self.safety_margin)
-        if not (isinstance(self.cell, int) and 1 <= self.cell <= 16):
-            raise ValueError(f"GridParams.cell must be an int in [1, 16], got {self.cell!r}")
+        for name in ("cell", "coarse_cell"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, int) and 1 <= v <= 16):
+                raise ValueError(f"GridParams.{name} must be an int in [1, 16], got {v!r}")
+        if self.coarse_cell < self.cell:
+            raise ValueError(f"GridParams.coarse_cell must be >= cell, got {self.coarse_cell!r}")
+        if not (isinstance(self.keep_fraction, int | float) and 0.0 < self.keep_fraction <= 1.0):
+            raise ValueError(f"GridParams.keep_fraction must be in (0, 1], got {self.keep_fraction!r}")
+        if not isinstance(self.adaptive_margin, bool):
+            raise ValueError(f"GridParams.adaptive_margin must be a bool, got {self.adaptive_margin!r}")
+        _non_negative("GridParams", "clearance_weight", self.clearance_weight)
+        if isinstance(self.fine_max_px, bool) or not (
+            isinstance(self.fine_max_px, int) and self.fine_max_px >= 0
+        ):
+            raise ValueError(f"GridParams.fine_max_px must be an int >= 0, got {self.fine_max_px!r}")
         for m in self.relaxed_margins:
             _non_negative("GridParams", "relaxed_margins", m)
             if m >= self.safety_margin and self.safety_margin > 0:
@@ -49,6 +79,8 @@ class GridParams:
                     f"GridParams.relaxed_margins must be < safety_margin={self.safety_margin}, got {m!r}"
                 )
         _positive("GridParams", "snap_radius", self.snap_radius)
+        if self.planner not in PLANNERS:
+            raise ValueError(f"GridParams.planner must be one of {PLANNERS}, got {self.planner!r}")
 
 
 @dataclass(frozen=True)
@@ -98,7 +130,11 @@ class FollowerParams:
     Attributes:
         max_step: action bound [px] per axis (the env clips to 10) and the top speed (norm).
         min_speed: speed floor [px/step] while far from the goal (never stalls on sharp turns).
-        lookahead: look-ahead distance [px] along the path.
+        lookahead: look-ahead distance [px] along the path in open space.
+        min_lookahead: the shortest look-ahead [px]: in narrow places it is ``lookahead_gain`` x the
+            clearance (a short look-ahead cuts corners less), and when the safety filter would refuse
+            the step, shorter look-aheads down to this one are tried before braking.
+        lookahead_gain: look-ahead per px of clearance.
         curvature_gain: speed = max_step / (1 + curvature_gain * kappa * lookahead); kappa = 2 sin(alpha)/L.
         turn_slow_radius: start slowing this far [px] before a path vertex with a sharp turn.
         clear_slow: clearance [px] below which the speed is scaled down linearly.
@@ -111,6 +147,8 @@ class FollowerParams:
     max_step: float = 10.0
     min_speed: float = 2.0
     lookahead: float = 24.0
+    min_lookahead: float = 6.0
+    lookahead_gain: float = 2.0
     curvature_gain: float = 0.6
     turn_slow_radius: float = 30.0
     clear_slow: float = 10.0
@@ -124,6 +162,8 @@ class FollowerParams:
             "max_step",
             "min_speed",
             "lookahead",
+            "min_lookahead",
+            "lookahead_gain",
             "turn_slow_radius",
             "clear_slow",
             "safe_clearance",
@@ -132,6 +172,8 @@ class FollowerParams:
             _positive("FollowerParams", name, getattr(self, name))
         _non_negative("FollowerParams", "curvature_gain", self.curvature_gain)
         _non_negative("FollowerParams", "clear_stop", self.clear_stop)
+        if self.min_lookahead > self.lookahead:
+            raise ValueError(f"FollowerParams.min_lookahead must be <= lookahead, got {self.min_lookahead!r}")
         if self.min_speed > self.max_step:
             raise ValueError(f"FollowerParams.min_speed must be <= max_step, got {self.min_speed!r}")
         if self.clear_stop >= self.clear_slow:
@@ -150,11 +192,13 @@ class NavigatorParams:
         goal_moved_px: replan when the goal moved farther than this from the planned path's end.
         off_path_px: replan when the agent is farther than this from its path.
         failed_goal_cooldown: steps before a goal whose query failed may be planned again.
+        stall_steps: a path on which the agent did not move for this many steps is given up.
     """
 
     goal_moved_px: float = 20.0
     off_path_px: float = 30.0
     failed_goal_cooldown: int = 10
+    stall_steps: int = 6
 
     def __post_init__(self) -> None:
         _positive("NavigatorParams", "goal_moved_px", self.goal_moved_px)
@@ -163,6 +207,10 @@ class NavigatorParams:
             raise ValueError(
                 f"NavigatorParams.failed_goal_cooldown must be an int >= 0, got {self.failed_goal_cooldown!r}"
             )
+        if isinstance(self.stall_steps, bool) or not (
+            isinstance(self.stall_steps, int) and self.stall_steps >= 1
+        ):
+            raise ValueError(f"NavigatorParams.stall_steps must be an int >= 1, got {self.stall_steps!r}")
 
 
 @dataclass(frozen=True)
@@ -170,8 +218,17 @@ class FrontierParams:
     """Frontier detection, clustering and scoring S = w_dist*d + w_visit*v - w_gain*g (minimised).
 
     Attributes:
-        detect_radius_px: a reachable planning cell is a frontier cell if unknown free space lies within
-            this distance (the frontier band of the paper, widened to where the agent can stand).
+        detect_radius_px: a reachable planning cell is a frontier cell if the explored/unexplored
+            interface lies within this distance (the frontier band of the paper, widened to where the
+            agent can stand).
+        interface: detect the interface itself (False: any unexplored free pixel within the radius, the
+            legacy test, which also finds the unexplored corridor behind a thin wall).
+        search_px: frontiers are first searched within this path length [px] (a bounded search is
+            cheaper); the whole region only when none is that close.
+        max_tabu: with the interface detector, a cluster whose goal is near this many tabu entries is
+            skipped.
+        look_steps: steps spent turning toward the interface after reaching a frontier goal.
+        look_px: size [px] of those turning steps.
         min_cluster_cells: clusters with fewer planning cells are noise and ignored.
         gain_radius_px: half-size [px] of the window in which unknown free pixels count as coverage gain.
         min_gain_px: a candidate with fewer unknown free pixels in its window is not worth visiting.
@@ -191,10 +248,15 @@ class FrontierParams:
     """
 
     detect_radius_px: float = 16.0
+    interface: bool = True
+    search_px: float = 500.0
+    max_tabu: int = 3
+    look_steps: int = 3
+    look_px: float = 0.5
     min_cluster_cells: int = 2
     gain_radius_px: float = 60.0
     min_gain_px: int = 120
-    w_dist: float = 1.0
+    w_dist: float = 3.0
     w_visit: float = 0.3
     w_gain: float = 4.0
     w_tabu: float = 3.0
@@ -215,8 +277,14 @@ class FrontierParams:
             "tabu_radius_px",
             "goal_reached_px",
             "revisit_min_px",
+            "look_px",
+            "search_px",
         ):
             _positive("FrontierParams", name, getattr(self, name))
+        if isinstance(self.look_steps, bool) or not (
+            isinstance(self.look_steps, int) and self.look_steps >= 0
+        ):
+            raise ValueError(f"FrontierParams.look_steps must be an int >= 0, got {self.look_steps!r}")
         for name in (
             "w_dist",
             "w_visit",
@@ -227,7 +295,14 @@ class FrontierParams:
             "w_revisit_visit",
         ):
             _non_negative("FrontierParams", name, getattr(self, name))
-        for name in ("min_cluster_cells", "min_gain_px", "reselect_every", "revisit_samples", "recent_goals"):
+        for name in (
+            "max_tabu",
+            "min_cluster_cells",
+            "min_gain_px",
+            "reselect_every",
+            "revisit_samples",
+            "recent_goals",
+        ):
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 1):
                 raise ValueError(f"FrontierParams.{name} must be an int >= 1, got {v!r}")
@@ -334,3 +409,13 @@ class ExpertParams:
         ):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"ExpertParams.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
+
+    @classmethod
+    def legacy(cls) -> ExpertParams:
+        """The experts before tight plans were supported: RRT* on 4 px cells with the fixed 8 px margin
+        (relaxed to 4 and 0 px in narrow places). Kept for before/after figures on the same plans."""
+        return cls(
+            grid=GridParams(cell=4, coarse_cell=4, adaptive_margin=False, planner="rrt"),
+            follower=FollowerParams(min_lookahead=24.0),
+            frontier=FrontierParams(interface=False),
+        )

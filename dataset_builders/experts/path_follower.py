@@ -1,11 +1,12 @@
 """Curvature-based look-ahead path follower (pure-pursuit style) for the (dx, dy) action.
 
 The agent is a single integrator with momentum (v' = m v + (1 - m) a), the heading follows the motion.
-The follower picks a look-ahead point ``lookahead`` px ahead along the path, sets the speed from the
-pure-pursuit curvature kappa = 2 sin(alpha) / L (alpha: angle between the current motion and the
-look-ahead direction), from the turn angle of the next path vertex and from the wall clearance, then
-checks the predicted next position against the footprint (a safety filter that brakes instead of
-hitting a wall).
+The follower picks a look-ahead point L px ahead along the path (L shrinks with the clearance, so in
+narrow passages it cuts corners less), sets the speed from the pure-pursuit curvature
+kappa = 2 sin(alpha) / L (alpha: angle between the current motion and the look-ahead direction), from
+the turn angle of the next path vertex and from the wall clearance (slower in narrow places, where the
+momentum would carry it into a wall), then checks the predicted next position against the footprint.
+If the step would not be safe it retries with shorter look-aheads before the safety filter brakes.
 """
 
 from __future__ import annotations
@@ -120,14 +121,38 @@ class PathFollower:
         to_end = float(np.hypot(*(end - pos)))
         if self.remaining <= p.arrive_radius and to_end <= p.arrive_radius:
             return self.safe(pos, vel, _clip_axes(end - pos, p.max_step) * 0.5), True
-        target = self._point_at(self._s + p.lookahead)
+        here = self.grid.clearance_at(pos)
+        look = min(p.lookahead, max(p.min_lookahead, p.lookahead_gain * here))
+        looks = [look]
+        if p.min_lookahead < p.lookahead:
+            while looks[-1] > p.min_lookahead:
+                looks.append(max(p.min_lookahead, 0.5 * looks[-1]))
+            looks.append(0.0)  # back onto the path (its nearest point), e.g. after cutting a corner
+        action = np.zeros(2)
+        for look in looks:
+            action, done = self._pursue(pos, vel, end, to_end, look)
+            if done:
+                return self.safe(pos, vel, np.zeros(2)), True
+            if self._ok(pos, vel, action, here):
+                break
+        return self.safe(pos, vel, action), False
+
+    def _pursue(
+        self, pos: np.ndarray, vel: np.ndarray, end: np.ndarray, to_end: float, look: float
+    ) -> tuple[np.ndarray, bool]:
+        """Pure-pursuit action toward the point ``look`` px ahead (and True if already at the end)."""
+        p = self.params
+        target = self._point_at(self._s + look)
         d = target - pos
         nd = float(np.hypot(*d))
+        if nd < 1e-6 and look == 0.0:
+            return np.zeros(2), False  # already on the path: nothing to correct
+        look = max(look, p.min_lookahead)
         if nd < 1e-6:
             target, d = end, end - pos
             nd = float(np.hypot(*d))
             if nd < 1e-6:
-                return self.safe(pos, vel, np.zeros(2)), True
+                return np.zeros(2), True
         direction = d / nd
         speed_now = float(np.hypot(*vel))
         if speed_now > 0.5:
@@ -135,13 +160,23 @@ class PathFollower:
             sin_a = math.sqrt(max(0.0, 1.0 - cos_a * cos_a)) if cos_a > 0 else 1.0
         else:
             sin_a = 0.0
-        kappa = 2.0 * sin_a / p.lookahead
-        speed = p.max_step / (1.0 + p.curvature_gain * kappa * p.lookahead)
+        kappa = 2.0 * sin_a / look
+        speed = p.max_step / (1.0 + p.curvature_gain * kappa * look)
         speed *= self._turn_scale() * self._clear_scale(pos)
         speed = max(speed, p.min_speed)
         speed = min(speed, p.max_step, self.remaining + to_end)
-        action = _clip_axes(direction * speed, p.max_step)
-        return self.safe(pos, vel, action), False
+        return _clip_axes(direction * speed, p.max_step), False
+
+    def _ok(self, pos: np.ndarray, vel: np.ndarray, cand: np.ndarray, here: float) -> bool:
+        """Whether the predicted next position (and the swept segment, which the env checks too)
+        keeps the footprint clear; from a pose that is already too close (narrow spawn), any
+        non-worsening move is fine."""
+        p = self.params
+        m = self.momentum
+        nxt = pos + m * vel + (1.0 - m) * cand
+        c = self.grid.clearance_at(nxt)
+        ok = c >= p.safe_clearance and self.grid.segment_clear(pos, nxt, p.safe_clearance)
+        return ok or (here < p.safe_clearance and c >= here and c > 0.0)
 
     def safe(self, pos: np.ndarray, velocity: np.ndarray, action: np.ndarray) -> np.ndarray:
         """Return ``action`` if the predicted next position keeps the footprint clear, else a safer one.
@@ -156,13 +191,7 @@ class PathFollower:
         here = self.grid.clearance_at(pos)
         brake = _clip_axes(-m * vel / (1.0 - m), p.max_step)
         for k, cand in enumerate((action, 0.5 * action, brake)):
-            nxt = pos + m * vel + (1.0 - m) * cand
-            c = self.grid.clearance_at(nxt)
-            # The env checks the whole swept segment, so the filter does too.
-            ok = c >= p.safe_clearance and self.grid.segment_clear(pos, nxt, p.safe_clearance)
-            # From a pose that is already too close (narrow spawn), any non-worsening move is fine.
-            ok = ok or (here < p.safe_clearance and c >= here and c > 0.0)
-            if ok or k == 2:
+            if k == 2 or self._ok(pos, vel, cand, here):
                 if k > 0:
                     self.safety_interventions += 1
                 return np.asarray(cand, dtype=np.float64)

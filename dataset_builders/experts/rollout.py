@@ -98,5 +98,8 @@ def run_episode(expert: Expert, env: Any, seed: int, steps: int, map_name: str =
         episode_cpu_s=time.thread_time() - c_start,
         rrt_ms=list(expert.rrt_query_ms),
         rrt_cpu_ms=list(expert.rrt_query_cpu_ms),
+        search_cpu_ms=list(expert.search_cpu_ms),
         fallbacks=expert.nav.n_fallbacks if expert.nav is not None else 0,
+        fallback_counts=expert.fallback_counts,
+        decisions=expert.n_decisions,
     )

@@ -23,13 +23,24 @@ logger = logging.getLogger(__name__)
 
 @dataclass
 class RrtStats:
-    """Per-query wall times [ms] and outcome counters."""
+    """Per-query wall and CPU times [ms] and outcome counters of a path planner (RRT* or the grid
+    search); ``search_ms`` holds the CPU time of each grid search (several queries may share one)."""
 
     query_ms: list[float] = field(default_factory=list)
     query_cpu_ms: list[float] = field(default_factory=list)
+    search_ms: list[float] = field(default_factory=list)
     solved: int = 0
     failed: int = 0
     retried: int = 0
+
+    def record(self, t0: float, c0: float, solved: bool) -> None:
+        """Close a query started at ``perf_counter() == t0``, ``thread_time() == c0``."""
+        self.query_ms.append(1e3 * (time.perf_counter() - t0))
+        self.query_cpu_ms.append(1e3 * (time.thread_time() - c0))
+        if solved:
+            self.solved += 1
+        else:
+            self.failed += 1
 
 
 def _import_ompl() -> tuple[Any, Any, Any]:
@@ -95,12 +106,7 @@ class RrtStarPlanner:
         if path is None:
             self.stats.retried += 1
             path = self._solve(start, goal, seed + 1, self.params.retry_iterations)
-        self.stats.query_ms.append(1e3 * (time.perf_counter() - t0))
-        self.stats.query_cpu_ms.append(1e3 * (time.thread_time() - c0))
-        if path is None:
-            self.stats.failed += 1
-        else:
-            self.stats.solved += 1
+        self.stats.record(t0, c0, path is not None)
         return path
 
     def _solve(self, start: np.ndarray, goal: np.ndarray, seed: int, n_iter: int) -> np.ndarray | None:

@@ -1,7 +1,10 @@
 """``lerobot-matt perf experts``: run the three experts and report coverage, tracking, collisions, timings.
 
 Example: ``lerobot-matt perf experts --map ../shared/maps/evaluation_map.png --episodes 20 --json``.
-Each ``--map`` is a ``.png``/``.json`` path or ``procedural:SEED``; seeds are ``--seed + i``.
+Each ``--map`` is a map spec (``procedural-tight:SEED``, a ``.png``, ...); seeds are ``--seed + i``.
+``--params default,legacy`` runs the current and the legacy experts on the same episodes (the legacy
+rows are labelled ``NAME@legacy``). Fallbacks are counted per kind; one warning per run names the first
+episode with more than 1 fallback per 100 decisions.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import dataclasses
 import json
 import os
 import sys
+from collections import Counter
 from typing import Any
 
 import numpy as np
@@ -57,6 +61,8 @@ def summarise(stats: list[Any]) -> dict[str, Any]:
     vis = [v for s in stats for v in s.visible_80]
     rrt = [q for s in stats for q in s.rrt_ms]
     rrt_cpu = [q for s in stats for q in s.rrt_cpu_ms]
+    search = [q for s in stats for q in s.search_cpu_ms]
+    decisions = sum(s.decisions for s in stats)
     curves = np.array([s.coverage_curve for s in stats if s.coverage_curve], dtype=float) if stats else None
     return {
         "episodes": len(stats),
@@ -85,22 +91,35 @@ def summarise(stats: list[Any]) -> dict[str, Any]:
         "rrt_ms_max": float(np.max(rrt)) if rrt else float("nan"),
         "rrt_cpu_ms_median": float(np.median(rrt_cpu)) if rrt_cpu else float("nan"),
         "rrt_cpu_ms_p95": float(np.percentile(rrt_cpu, 95)) if rrt_cpu else float("nan"),
+        "searches": len(search),
+        "search_cpu_ms_median": float(np.median(search)) if search else float("nan"),
+        "search_cpu_ms_p95": float(np.percentile(search, 95)) if search else float("nan"),
         "fallbacks": int(sum(s.fallbacks for s in stats)),
+        "fallback_counts": dict(sorted(sum((Counter(s.fallback_counts) for s in stats), Counter()).items())),
+        "fallbacks_per_100_decisions": 100.0 * sum(s.fallbacks for s in stats) / decisions
+        if decisions
+        else 0.0,
     }
 
 
-_WORKER_CACHE: dict[tuple[str, str, str, str, int], tuple[Any, Any]] = {}
+_WORKER_CACHE: dict[tuple[str, str, str, str, str, int], tuple[Any, Any]] = {}
+PARAM_SETS = ("default", "legacy")
 
 
-def _episode(job: tuple[str, str, int, int, str, str]) -> Any:
+def _label(name: str, param_set: str) -> str:
+    return name if param_set == "default" else f"{name}@{param_set}"
+
+
+def _episode(job: tuple[str, str, str, int, int, str, str]) -> Any:
     """One episode; env and expert are cached per process (the expert builds its OMPL objects lazily)."""
-    from lerobot_matt.dataset_builders.experts import make_expert
+    from lerobot_matt.dataset_builders.experts import ExpertParams, make_expert
     from lerobot_matt.dataset_builders.experts.rollout import run_episode
 
-    map_spec, name, seed, steps, preset, backend = job
-    key = (map_spec, name, preset, backend, steps)
+    map_spec, name, param_set, seed, steps, preset, backend = job
+    key = (map_spec, name, param_set, preset, backend, steps)
     if key not in _WORKER_CACHE:
-        _WORKER_CACHE[key] = (_env_factory(backend, map_spec, preset, steps), make_expert(name))
+        params = ExpertParams.legacy() if param_set == "legacy" else ExpertParams()
+        _WORKER_CACHE[key] = (_env_factory(backend, map_spec, preset, steps), make_expert(name, params))
     env, expert = _WORKER_CACHE[key]
     return run_episode(expert, env, seed, steps, map_name=map_spec)
 
@@ -111,7 +130,17 @@ def run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
+    from lerobot_matt.dataset_builders.experts.fallback_report import FallbackReport
+
     names = [n.strip() for n in args.experts.split(",") if n.strip()]
+    param_sets = [n.strip() for n in args.params.split(",") if n.strip()]
+    bad = sorted(set(param_sets) - set(PARAM_SETS))
+    if bad or not param_sets:
+        print(
+            f"[perf experts] --params must list names from {PARAM_SETS}, got {args.params!r}", file=sys.stderr
+        )
+        return 2
+    labels = [(n, ps) for ps in param_sets for n in names]
     result: dict[str, Any] = {
         "maps": args.map,
         "episodes_per_map": args.episodes,
@@ -120,15 +149,17 @@ def run(args: argparse.Namespace) -> int:
         "preset": args.preset,
         "backend": args.backend,
         "workers": args.workers,
+        "params": param_sets,
         "experts": {},
         "per_map": {},
     }
     jobs = [
-        (m, n, args.seed + i, args.steps, args.preset, args.backend)
+        (m, n, ps, args.seed + i, args.steps, args.preset, args.backend)
         for m in args.map
-        for n in names
+        for n, ps in labels
         for i in range(args.episodes)
     ]
+    report = FallbackReport()
     with tqdm(total=len(jobs), desc="perf experts", file=sys.stderr, disable=args.quiet) as bar:
         if args.workers <= 1:
             stats = []
@@ -142,18 +173,23 @@ def run(args: argparse.Namespace) -> int:
                 for st in pool.imap(_episode, jobs):
                     stats.append(st)
                     bar.update(1)
+    for st, job in zip(stats, jobs, strict=True):
+        report.add(f"{_label(job[1], job[2])} on {job[0]} seed {job[3]}", st.fallback_counts, st.decisions)
+    result["fallback_counts"] = report.counts
+    lists = ("rrt_ms", "rrt_cpu_ms", "search_cpu_ms")
     for m in args.map:
         result["per_map"][m] = {}
-        for n in names:
-            sel = [s for s, j in zip(stats, jobs, strict=True) if j[0] == m and j[1] == n]
-            result["per_map"][m][n] = summarise(sel)
+        for n, ps in labels:
+            sel = [s for s, j in zip(stats, jobs, strict=True) if j[0] == m and j[1:3] == (n, ps)]
+            result["per_map"][m][_label(n, ps)] = summarise(sel)
             if args.per_episode:
-                result["per_map"][m][n]["episodes_detail"] = [
-                    {k: v for k, v in dataclasses.asdict(s).items() if k not in ("rrt_ms", "rrt_cpu_ms")}
-                    for s in sel
+                result["per_map"][m][_label(n, ps)]["episodes_detail"] = [
+                    {k: v for k, v in dataclasses.asdict(s).items() if k not in lists} for s in sel
                 ]
-    for n in names:
-        result["experts"][n] = summarise([s for s, j in zip(stats, jobs, strict=True) if j[1] == n])
+    for n, ps in labels:
+        result["experts"][_label(n, ps)] = summarise(
+            [s for s, j in zip(stats, jobs, strict=True) if j[1:3] == (n, ps)]
+        )
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -177,6 +213,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--steps", type=int, default=1000)
     p.add_argument("--seed", type=int, default=57)
     p.add_argument("--experts", default="frontier,uncertainty,time")
+    p.add_argument(
+        "--params",
+        default="default",
+        help="expert parameter sets, comma-separated: default (current), legacy (before tight plans)",
+    )
     p.add_argument(
         "--preset",
         choices=("paper", "reference"),

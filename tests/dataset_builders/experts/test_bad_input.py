@@ -1,4 +1,5 @@
-"""Bad input: the expert still returns a valid action and logs a warning where it fell back."""
+"""Bad input: the expert still returns a valid action, counts the fallback by kind and logs it at DEBUG
+(never a WARNING: on narrow plans fallbacks are routine and would bury the progress bar)."""
 
 import logging
 
@@ -21,6 +22,13 @@ def _valid_action(a: np.ndarray) -> None:
     assert a.shape == (2,) and np.isfinite(a).all() and np.abs(a).max() <= 10.0
 
 
+def _fell_back(nav: Navigator, caplog, kind: str) -> None:
+    assert nav.fallback_counts[kind] >= 1
+    assert nav.n_fallbacks == sum(nav.fallback_counts.values())
+    records = [r for r in caplog.records if f"({kind})" in r.getMessage()]
+    assert records and all(r.levelno == logging.DEBUG for r in records)
+
+
 @pytest.mark.parametrize(
     ("kind", "goal", "warning"),
     [
@@ -32,32 +40,34 @@ def _valid_action(a: np.ndarray) -> None:
 )
 def test_bad_goals_fall_back(make_grid, caplog, kind: str, goal: tuple, warning: str) -> None:
     nav = _nav(make_grid, kind)
-    with caplog.at_level(logging.WARNING, logger=NAV_LOGGER):
+    with caplog.at_level(logging.DEBUG, logger=NAV_LOGGER):
         a, status = nav.step(np.array([40.0, 80.0]), np.zeros(2), np.array(goal))
     _valid_action(a)
     assert not status.failed
-    assert any(warning in r.getMessage() for r in caplog.records)
+    _fell_back(nav, caplog, warning)
     assert nav.path_goal is not None and nav.grid.is_valid(nav.level, nav.path_goal)
 
 
 @pytest.mark.parametrize(
     ("start", "warning"),
     [
-        ((12.0, 80.0), "start-relaxed"),  # closer to the wall than the safety margin
+        ((9.0, 80.0), "start-relaxed"),  # closer to the wall than the footprint needs
         ((120.0, 20.0), "start-invalid"),  # inside the wall
         ((-30.0, 80.0), "start-off-map"),
     ],
 )
 def test_bad_starts_fall_back(make_grid, caplog, start: tuple, warning: str) -> None:
     nav = _nav(make_grid, "rooms")
-    with caplog.at_level(logging.WARNING, logger=NAV_LOGGER):
+    with caplog.at_level(logging.DEBUG, logger=NAV_LOGGER):
         a, _ = nav.step(np.array(start), np.zeros(2), np.array([200.0, 80.0]))
     _valid_action(a)
-    assert any(warning in r.getMessage() for r in caplog.records)
+    _fell_back(nav, caplog, warning)
 
 
-def test_narrow_gap_spawn_crosses_on_relaxed_margin(make_env, caplog) -> None:
-    """Agent spawned in a corridor narrower than the safety margin: it gets out without collisions."""
+@pytest.mark.parametrize("legacy", [False, True])
+def test_narrow_gap_spawn_gets_out(make_env, legacy: bool) -> None:
+    """Agent spawned in a corridor narrower than the safety margin: it gets out without collisions
+    (legacy: on a relaxed level; adaptive margin: the footprint grid holds the corridor)."""
     env = make_env("gap")
     env.reset(seed=0)
     ws = env.unwrapped.world_state
@@ -66,17 +76,18 @@ def test_narrow_gap_spawn_crosses_on_relaxed_margin(make_env, caplog) -> None:
     env.unwrapped.world_state = ws = reset_world(
         env.occupancy, env.params, 0, robot_xy=(120.0, 80.0), robot_th=0.0
     )
-    expert = make_expert("frontier")
+    expert = make_expert("frontier", ExpertParams.legacy() if legacy else None)
     expert.reset(env.occupancy, env.params, np.random.default_rng(0))
     collisions = 0
-    with caplog.at_level(logging.WARNING, logger=NAV_LOGGER):
-        for _ in range(60):
-            a = expert.act(ExpertView.from_world_state(ws))
-            _valid_action(a)
-            _, _, _, _, info = env.step(a)
-            collisions += info["collided"]
+    for _ in range(60):
+        a = expert.act(ExpertView.from_world_state(ws))
+        _valid_action(a)
+        _, _, _, _, info = env.step(a)
+        collisions += info["collided"]
     assert collisions == 0
-    assert any("relaxed" in r.getMessage() for r in caplog.records)
+    assert expert.nav is not None
+    counts = expert.nav.fallback_counts
+    assert (counts["relaxed-margin"] + counts["start-relaxed"] > 0) == legacy
     assert np.hypot(ws.pose[0] - 120.0, ws.pose[1] - 80.0) > 15.0  # it moved out of the gap
 
 
@@ -90,14 +101,14 @@ def test_failed_query_is_not_repeated_every_step(make_grid, caplog, monkeypatch)
         return None
 
     monkeypatch.setattr(planner, "plan", failing_plan)
-    start, goal = np.array([30.0, 30.0]), np.array([210.0, 30.0])  # wall in between: needs RRT*
-    with caplog.at_level(logging.WARNING, logger=NAV_LOGGER):
+    start, goal = np.array([30.0, 30.0]), np.array([210.0, 30.0])  # wall in between: needs a search
+    with caplog.at_level(logging.DEBUG, logger=NAV_LOGGER):
         for _ in range(5):
             a, status = nav.step(start, np.zeros(2), goal)
             _valid_action(a)
             assert status.failed
     assert len(calls) == 1
-    assert any("rrt-failed" in r.getMessage() for r in caplog.records)
+    _fell_back(nav, caplog, "plan-failed")
     for _ in range(ExpertParams().navigator.failed_goal_cooldown):
         nav.step(start, np.zeros(2), goal)
     assert len(calls) == 2  # retried after the cooldown
