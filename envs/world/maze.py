@@ -25,12 +25,12 @@ class MazeParams:
     """
 
     min_cells: int = 8
-    max_cells: int = 16
+    max_cells: int = 12
     pitch_min_px: int = 26
     pitch_max_px: int = 34
     wall_px: int = 6
     door_min_px: int = 16
-    loop_prob: float = 0.08
+    loop_prob: float = 0.15
 
     def __post_init__(self) -> None:
         for name in ("min_cells", "max_cells", "pitch_min_px", "pitch_max_px", "wall_px", "door_min_px"):

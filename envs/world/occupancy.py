@@ -16,6 +16,12 @@ _BIG = np.float32(1e20)
 MAX_MAP_SIDE_PX = 8192
 
 
+def footprint_clearance(footprint_px: int) -> float:
+    """Obstacle distance a cell needs for a square footprint of side ``footprint_px`` centred on it to be
+    free at any heading: the half-diagonal plus one cell of corner rounding (4.54 px for 5 px)."""
+    return footprint_px * float(np.sqrt(2.0)) / 2.0 + 1.0
+
+
 def _row_pass(cand: np.ndarray, ramp: np.ndarray) -> np.ndarray:
     """Solve ``e[x] = min(cand[x], e[x-1] + 1)`` for a whole row: a running minimum of ``cand - x``.
 
@@ -171,9 +177,23 @@ class OccupancyMap:
             cache[pad] = out
         return cache[pad]
 
-    def spawn_mask(self, clearance: float) -> np.ndarray:
-        """Cells with ``dist >= clearance`` inside the largest connected free region."""
-        return (self.dist >= clearance) & self.largest_component
+    def traversable_region(self, footprint_px: int) -> np.ndarray:
+        """The largest 4-connected region of cells where a ``footprint_px`` square footprint fits at any
+        heading (``dist >= footprint_clearance``): the space an agent can travel, without the pockets
+        it cannot leave and the rooms behind passages narrower than the footprint. Cached, read-only;
+        all False if the footprint fits nowhere."""
+        cache: dict[int, np.ndarray] = self.__dict__.setdefault("_traversable", {})
+        if footprint_px not in cache:
+            region = largest_component(self.dist >= footprint_clearance(footprint_px))
+            region.setflags(write=False)
+            cache[footprint_px] = region
+        return cache[footprint_px]
+
+    def spawn_mask(self, clearance: float, footprint_px: int | None = None) -> np.ndarray:
+        """Cells with ``dist >= clearance`` inside the region a ``footprint_px`` agent can travel (the
+        largest connected free region when ``footprint_px`` is None)."""
+        region = self.largest_component if footprint_px is None else self.traversable_region(footprint_px)
+        return (self.dist >= clearance) & region
 
     def __getstate__(self) -> dict[str, object]:
         # cached_property lives in __dict__; pickle only the defining arrays.

@@ -22,11 +22,19 @@ class Spawn:
     targets: np.ndarray
 
 
-def _cells(mask: np.ndarray, what: str, occ: OccupancyMap) -> tuple[np.ndarray, np.ndarray]:
+def _cells(
+    mask: np.ndarray, what: str, occ: OccupancyMap, clearance: float, footprint_px: int
+) -> tuple[np.ndarray, np.ndarray]:
     ys, xs = np.nonzero(mask)
     if xs.size == 0:
+        where = (
+            "the footprint fits nowhere: every passage is narrower than it"
+            if not occ.traversable_region(footprint_px).any()
+            else "in the largest region it can travel"
+        )
         raise ValueError(
-            f"map {occ.name!r} has no room for the {what} spawns (no cell with enough clearance)"
+            f"map {occ.name!r} has no room for the {what} spawns: no cell with clearance >= {clearance:g} px "
+            f"for the {footprint_px} px footprint ({where})"
         )
     return xs, ys
 
@@ -42,9 +50,14 @@ def sample_spawn(
 ) -> Spawn:
     """Reference protocol (spec 1.4): robot cell, heading, n, rejection-sampled target cells, headings.
 
-    Overrides replace drawn values but the draws are still made, so the rest of the stream is unchanged.
+    The robot and the targets spawn in the region the agent's footprint can travel
+    (``OccupancyMap.traversable_region``), never in a pocket it cannot leave; with clearances of 8 and
+    6 px this equals the reference's largest free region on the paper's maps, so their spawns are
+    unchanged. Overrides replace drawn values but the draws are
+    still made, so the rest of the stream is unchanged.
     """
-    rx, ry = _cells(occ.spawn_mask(agent.spawn_clearance), "robot", occ)
+    fp = agent.footprint_px
+    rx, ry = _cells(occ.spawn_mask(agent.spawn_clearance, fp), "robot", occ, agent.spawn_clearance, fp)
     i = rng.integers(0, rx.size)
     robot = np.array([float(rx[i]), float(ry[i]), float(rng.uniform(-math.pi, math.pi))])
     if robot_xy is not None:
@@ -54,7 +67,7 @@ def sample_spawn(
     n = int(rng.integers(targets.min_targets, targets.max_targets + 1))
     if num_targets is not None:
         n = num_targets
-    tx, ty = _cells(occ.spawn_mask(targets.spawn_clearance), "target", occ)
+    tx, ty = _cells(occ.spawn_mask(targets.spawn_clearance, fp), "target", occ, targets.spawn_clearance, fp)
     placed: list[tuple[float, float]] = []
     tries = 0
     while len(placed) < n and tries < targets.spawn_tries:
@@ -67,7 +80,8 @@ def sample_spawn(
             continue
         placed.append((px, py))
     if len(placed) < n:
-        fx, fy = _cells(occ.spawn_mask(_FALLBACK_CLEARANCE), "fallback target", occ)
+        # The reference's unconstrained fallback (rare: the rejection sampler failed) keeps its mask.
+        fx, fy = _cells(occ.spawn_mask(_FALLBACK_CLEARANCE), "fallback target", occ, _FALLBACK_CLEARANCE, fp)
         while len(placed) < n:
             j = rng.integers(0, fx.size)
             placed.append((float(fx[j]), float(fy[j])))
