@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from lerobot_matt.dataset_builders.features import EXPERT_TASKS
+from lerobot_matt.dataset_builders.perturbation import PerturbationConfig
 from lerobot_matt.envs.world.map_spec import parse_map_spec
 
 PROCEDURAL = "procedural"
@@ -38,6 +39,7 @@ class BuildConfig:
         source: ``env`` (the tracking env + the experts) or ``synthetic`` (a small stand-in world used
             by tests and benchmarks of the writer alone).
         env_kwargs: extra keyword arguments for ``gymnasium.make`` (JSON-serialisable).
+        perturbation: recovery data (DART action noise, near-wall starts); off by default.
     """
 
     repo_id: str
@@ -52,8 +54,11 @@ class BuildConfig:
     checkpoint_every: int = 20
     source: str = "env"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
 
     def __post_init__(self) -> None:
+        if isinstance(self.perturbation, dict):
+            object.__setattr__(self, "perturbation", PerturbationConfig(**self.perturbation))
         object.__setattr__(self, "root", Path(self.root))
         object.__setattr__(self, "maps", tuple(str(m) for m in self.maps))
         object.__setattr__(self, "experts", tuple(self.experts))

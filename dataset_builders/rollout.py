@@ -26,6 +26,7 @@ from lerobot_matt.dataset_builders.features import (
     OBS_TARGETS,
     encode_ego_map,
 )
+from lerobot_matt.dataset_builders.perturbation import near_wall_start, plan_episode, repair_stop_labels
 from lerobot_matt.dataset_builders.plan import EpisodeSpec
 
 
@@ -71,6 +72,22 @@ class RolloutSource:
         options = {"map": f"{PROCEDURAL}:{spec.map_seed}"} if spec.map_spec == PROCEDURAL else None
         obs, _ = env.reset(seed=spec.episode_seed, options=options)
         u: Any = env.unwrapped
+        perturb = plan_episode(self.config.perturbation, spec.episode_seed, spec.max_steps)
+        start = None
+        if perturb.near_wall_start:
+            occ, agent = u.occupancy, u.params.agent
+            start = near_wall_start(
+                occ.free,
+                occ.dist,
+                occ.largest_component,
+                agent.footprint_px,
+                self.config.perturbation.near_wall_max_px,
+                perturb.rng,
+            )
+            if start is not None:
+                # Same seed and map, so the targets and the rest of the episode match the plain spawn.
+                options = {**(options or {}), "robot_xy": start[0], "robot_th": start[1]}
+                obs, _ = env.reset(seed=spec.episode_seed, options=options)
         expert = self._expert(spec.expert)
         expert.reset(u.occupancy, u.params, np.random.default_rng(spec.episode_seed))
         cols: dict[str, list[np.ndarray]] = {
@@ -79,20 +96,31 @@ class RolloutSource:
         end_reason = "max_steps"
         done = False
         collisions = 0
-        for _ in range(spec.max_steps):
+        for t in range(spec.max_steps):
+            # DART: the label is the expert's clean action for the state reached; the env executes a
+            # perturbed one.
             action = np.asarray(expert.act(ExpertView.from_world_state(u.world_state)), dtype=np.float32)
+            executed = np.clip(action + perturb.noise[t], -1.0, 1.0).astype(np.float32)
             cols["state"].append(obs["agent_pos"])
             cols["targets"].append(obs["targets"])
             cols["mask"].append(obs["target_mask"])
             cols["ego"].append(encode_ego_map(obs["ego_map"]))
             cols["action"].append(action)
-            obs, reward, terminated, truncated, info = env.step(action)
+            obs, reward, terminated, truncated, info = env.step(executed)
             cols["r"].append(np.array([reward], dtype=np.float32))
             collisions += int(bool(info.get("collided", False)))
             if terminated or truncated:
                 end_reason = "terminated" if terminated else "truncated"
                 done = True
                 break
+        actions, repaired, dropped = repair_stop_labels(np.stack(cols["action"]))
+        keep = len(actions) - dropped
+        if keep == 0:
+            raise RuntimeError(
+                f"episode {spec.index} ({spec.expert} on {spec.map_spec}): every label is a stop"
+            )
+        cols = {k: v[:keep] for k, v in cols.items()}
+        cols["action"] = list(actions[:keep])
         length = len(cols["action"])
         dones = np.zeros((length, 1), dtype=bool)
         dones[-1] = True  # the last frame ends the episode (terminated, truncated or max_steps)
@@ -117,5 +145,8 @@ class RolloutSource:
             "env_done": done,
             "collisions": collisions,
             "expert_mode_counts": dict(getattr(expert, "mode_counts", {})),
+            "perturbation": perturb.provenance() | {"start_xy_th": start},
+            "stop_labels_repaired": repaired,
+            "stop_frames_dropped": dropped,
         }
         return EpisodeRecord(spec=spec, frames=frames, provenance=provenance)

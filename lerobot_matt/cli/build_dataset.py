@@ -11,6 +11,7 @@ from typing import Any
 
 from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
 from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.dataset_builders.perturbation import PerturbationConfig
 
 
 def _experts(value: str) -> tuple[str, ...]:
@@ -57,7 +58,40 @@ def register(subparsers: Any) -> None:
         help='JSON object of extra gymnasium.make arguments, e.g. \'{"preset": "reference"}\'',
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _perturbation_arguments(p)
     p.set_defaults(func=run)
+
+
+def _perturbation_arguments(p: argparse.ArgumentParser) -> None:
+    from dataclasses import fields
+
+    from lerobot_matt.dataset_builders.perturbation import RECOVERY, PerturbationConfig
+
+    group = p.add_argument_group(
+        "recovery data (DART action noise, near-wall starts; docs/dataset.md)",
+        "--recovery sets the recommended values "
+        + ", ".join(f"{f.name}={getattr(RECOVERY, f.name)}" for f in fields(RECOVERY))
+        + "; a flag given with it overrides that value",
+    )
+    group.add_argument("--recovery", action="store_true", help="recommended recovery-data settings")
+    for f in fields(PerturbationConfig):
+        group.add_argument(
+            "--" + f.name.replace("_", "-"),
+            type=float,
+            default=None,
+            help=f"default {f.default} ({'--recovery: ' + str(getattr(RECOVERY, f.name))})",
+        )
+
+
+def perturbation_from_args(args: argparse.Namespace) -> PerturbationConfig:
+    """The build's PerturbationConfig: the dataclass defaults (or --recovery's), then explicit flags."""
+    from dataclasses import fields, replace
+
+    from lerobot_matt.dataset_builders.perturbation import RECOVERY, PerturbationConfig
+
+    base = RECOVERY if args.recovery else PerturbationConfig()
+    given = {f.name: getattr(args, f.name) for f in fields(base) if getattr(args, f.name) is not None}
+    return replace(base, **given)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
             checkpoint_every=args.checkpoint_every,
             source=args.source,
             env_kwargs=args.env_kwargs,
+            perturbation=perturbation_from_args(args),
         )
     except ValueError as exc:
         print(f"lerobot-matt build-dataset: error: {exc}", file=sys.stderr)

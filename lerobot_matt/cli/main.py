@@ -18,6 +18,7 @@ _SUBCOMMANDS: tuple[tuple[str, str], ...] = (
     ("lerobot_matt.cli.build_dataset", "top"),
     ("lerobot_matt.cli.evaluate", "top"),
     ("lerobot_matt.cli.train_dqn", "top"),
+    ("lerobot_matt.cli.diagnose", "top"),
     ("lerobot_matt.cli.perf_env", "perf"),
     ("lerobot_matt.cli.perf_experts", "perf"),
     ("lerobot_matt.cli.perf_build", "perf"),

@@ -20,10 +20,20 @@ import torch
 
 
 def _config(preset: str, inference_steps: int | None) -> Any:
+    from lerobot_matt.envs.presets import make_params
     from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
     from lerobot_matt.policies.matt_diff.presets import policy_kwargs
 
-    kwargs = {**policy_kwargs(preset), "device": "cpu"}
+    # Safe sampling predicts motion with the reference preset's dynamics (what `make reproduce` trains on).
+    agent = make_params("reference")
+    kwargs = {
+        **policy_kwargs(preset),
+        "device": "cpu",
+        "safe_max_step_px": agent.agent.max_step,
+        "safe_momentum": agent.agent.momentum,
+        "safe_footprint_px": float(agent.agent.footprint_px),
+        "safe_px_per_cell": float(agent.ego.px_per_cell),
+    }
     if inference_steps is not None:
         kwargs["num_inference_steps"] = inference_steps
     return MattDiffConfig(**kwargs)
@@ -106,19 +116,30 @@ def measure_inference(
         for f in frames:
             policy.select_action(f)
 
-    runs: dict[str, list[tuple[float, float]]] = {"chunk": [], "select": [], "encode": [], "sample": []}
+    def timed_select(safe: bool) -> tuple[float, float]:
+        policy.config.safe_sampling = safe
+        policy.reset()
+        policy.select_action(frames[0])  # fills the queues; the next T_a calls form exactly one chunk
+        return _timed(select_chunk)
+
+    runs: dict[str, list[tuple[float, float]]] = {
+        "chunk": [],
+        "select": [],
+        "select_safe": [],
+        "encode": [],
+        "sample": [],
+    }
     cond = torch.zeros(1, cfg.n_obs_steps, cfg.cond_dim)
-    heading = torch.zeros(1)
+    poses = torch.zeros(1, cfg.n_obs_steps, 3)
     with torch.inference_mode():
         policy.predict_action_chunk(window)  # warm-up
         for _ in range(repeats):
             runs["chunk"].append(_timed(lambda: policy.predict_action_chunk(window)))
-            policy.reset()
-            policy.select_action(frames[0])  # fills the queues; the next T_a calls form exactly one chunk
-            runs["select"].append(_timed(select_chunk))
+            runs["select"].append(timed_select(safe=False))
+            runs["select_safe"].append(timed_select(safe=True))
             runs["encode"].append(_timed(lambda: policy.diffusion.encode_frames(frames[0])))
             runs["sample"].append(
-                _timed(lambda: policy.diffusion.generate_actions_from_embeddings(cond, heading))
+                _timed(lambda: policy.diffusion.generate_actions_from_embeddings(cond, poses))
             )
 
     def med(name: str, i: int) -> float:
@@ -132,6 +153,9 @@ def measure_inference(
         "parameters": parameter_counts(policy),
         "chunk_cpu_ms_select_action": med("select", 1),
         "chunk_wall_ms_select_action": med("select", 0),
+        "safe_n_candidates": cfg.safe_n_candidates,
+        "chunk_cpu_ms_select_action_safe": med("select_safe", 1),
+        "safe_over_plain": med("select_safe", 1) / med("select", 1),
         "chunk_cpu_ms_predict_action_chunk": med("chunk", 1),
         "chunk_wall_ms_predict_action_chunk": med("chunk", 0),
         "encode_one_frame_cpu_ms": med("encode", 1),
@@ -244,7 +268,8 @@ def _run(args: argparse.Namespace) -> int:
         f"chunk of {inf['n_action_steps']} actions: "
         f"{inf['chunk_cpu_ms_select_action']:.1f} ms CPU ({inf['chunk_wall_ms_select_action']:.1f} ms wall) "
         f"via select_action, {inf['chunk_cpu_ms_predict_action_chunk']:.1f} ms CPU via predict_action_chunk "
-        f"(median of {args.repeats})"
+        f"(median of {args.repeats}); safe sampling (N = {inf['safe_n_candidates']}): "
+        f"{inf['chunk_cpu_ms_select_action_safe']:.1f} ms CPU, x{inf['safe_over_plain']:.2f} the plain chunk"
     )
     if "training" in result:
         tr = result["training"]

@@ -79,11 +79,14 @@ def validate_policy_checkpoint(method: str, path: Path) -> Path:
 class LeRobotPolicyMethod:
     """A LeRobot policy driven exactly as ``lerobot-eval`` drives it, one env at a time.
 
+    ``overrides`` set config fields before the policy is built (inference-time settings).
     ``reset(seed)`` clears the policy's queues and seeds torch, so a stochastic (diffusion) policy is
     reproducible per episode (the reference DP evaluation was not seeded).
     """
 
-    def __init__(self, method: str, checkpoint: Path, device: str) -> None:
+    def __init__(
+        self, method: str, checkpoint: Path, device: str, overrides: dict[str, Any] | None = None
+    ) -> None:
         import torch
         from lerobot.configs.policies import PreTrainedConfig
         from lerobot.policies.factory import get_policy_class, make_pre_post_processors
@@ -94,6 +97,11 @@ class LeRobotPolicyMethod:
         self.pretrained = validate_policy_checkpoint(method, checkpoint)
         cfg = PreTrainedConfig.from_pretrained(str(self.pretrained))
         cfg.device = device
+        # Inference-time settings (e.g. safe_sampling), like lerobot-eval's --policy.<field> overrides.
+        for key, value in (overrides or {}).items():
+            if not hasattr(cfg, key):
+                raise EvaluationInputError(f"checkpoint {self.pretrained}: its config has no field {key!r}")
+            setattr(cfg, key, value)
         self.policy: Any = get_policy_class(cfg.type).from_pretrained(str(self.pretrained), config=cfg)
         self.policy.to(device)
         self.policy.eval()

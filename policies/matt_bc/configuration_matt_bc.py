@@ -64,6 +64,7 @@ class MattBcConfig(PreTrainedConfig):
     use_map_encoder: bool = True
     map_channels: int = 4
     map_size: int = 128
+    map_input_pool: int = 1
     map_stem_channels: tuple[int, ...] = (16, 32, 64)
     map_token_stages: tuple[int, ...] = (1, 2)
     map_patch_sizes: tuple[int, ...] = (4, 2)

@@ -11,9 +11,9 @@ The defaults are the ``cpu`` preset (small enough to train on 2 CPU cores).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from lerobot.configs import PreTrainedConfig
+from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.utils.constants import OBS_STATE
 
@@ -28,6 +28,7 @@ from lerobot_matt.policies.matt_diff.observation_features import (
     expected_input_shapes_of,
     validate_observation_features,
 )
+from lerobot_matt.policies.matt_diff.safe_sampling import SafetyDynamics
 
 
 @PreTrainedConfig.register_subclass("matt_diff")
@@ -64,10 +65,13 @@ class MattDiffConfig(DiffusionConfig):
     num_train_timesteps: int = 100
     num_inference_steps: int | None = 10
 
-    # Map encoder.
+    # Map encoder. map_obs_steps: the ego maps of only the latest k observation steps are encoded (None =
+    # all T_o, the paper); older steps keep their targets and poses, their map is a learned embedding.
     use_map_encoder: bool = True
+    map_obs_steps: int | None = None
     map_channels: int = 4
     map_size: int = 128
+    map_input_pool: int = 1
     map_stem_channels: tuple[int, ...] = (16, 32, 64)
     map_token_stages: tuple[int, ...] = (1, 2)
     map_patch_sizes: tuple[int, ...] = (4, 2)
@@ -97,6 +101,37 @@ class MattDiffConfig(DiffusionConfig):
     egocentric_actions: bool = True
     clip_sample_range: float = 1.5
 
+    # The agent's earlier poses in the current agent frame (px / motion_scale_px, rad) join the U-Net
+    # conditioning: without them the momentum state of the dynamics is unobservable (see ego_motion).
+    # Deliberately beyond the paper, which conditions on the per-frame embeddings alone.
+    motion_input: bool = True
+    motion_scale_px: float = 10.0
+
+    # Safe sampling (policies/matt_diff/safe_sampling.py): draw safe_n_candidates chunks in one batched
+    # pass and execute the one with the best swept clearance in the observation's own ego map (capped
+    # at safe_comfort_px, ties to the first draw); stop-and-turn when none clears. The dynamics fields
+    # (None = read from the training dataset's provenance, meta/matt_build.json) are what the chunk's
+    # motion is predicted with. Beyond the paper, which names constrained inference as future work.
+    safe_sampling: bool = True
+    safe_n_candidates: int = 8
+    safe_comfort_px: float = 10.0
+    safe_margin_px: float = 0.5
+    safe_max_step_px: float | None = None
+    safe_momentum: float | None = None
+    safe_footprint_px: float | None = None
+    safe_px_per_cell: float | None = None
+
+    # Actions are already fractions of max_step in [-1, 1] (the env's action space), so they are not
+    # normalised: per-axis min-max stats would shift and scale x and y differently, and the agent-frame
+    # rotation of egocentric_actions is only exact on the unshifted, isotropic values.
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.MEAN_STD,
+            "STATE": NormalizationMode.MIN_MAX,
+            "ACTION": NormalizationMode.IDENTITY,
+        }
+    )
+
     unnormalized_keys: tuple[str, ...] = (OBS_STATE, OBS_TARGETS, OBS_TARGET_MASK, OBS_EGO_MAP)
 
     # Reference lr (spec section 5); LeRobot's Adam + cosine schedule otherwise.
@@ -122,6 +157,18 @@ class MattDiffConfig(DiffusionConfig):
                 f"MattDiffConfig.num_inference_steps={self.num_inference_steps} must be in "
                 f"[1, num_train_timesteps={self.num_train_timesteps}]"
             )
+        if self.map_obs_steps is not None and not 1 <= self.map_obs_steps <= self.n_obs_steps:
+            raise ValueError(
+                f"MattDiffConfig.map_obs_steps={self.map_obs_steps} must be None or in [1, n_obs_steps]"
+            )
+        if self.safe_n_candidates < 1:
+            raise ValueError(f"MattDiffConfig.safe_n_candidates must be >= 1, got {self.safe_n_candidates}")
+        if self.safe_comfort_px <= 0:
+            raise ValueError(f"MattDiffConfig.safe_comfort_px must be > 0, got {self.safe_comfort_px}")
+        if self.safe_dynamics_known:
+            self.safety_dynamics()  # validates the values, naming the field
+        if self.motion_scale_px <= 0:
+            raise ValueError(f"MattDiffConfig.motion_scale_px must be > 0, got {self.motion_scale_px}")
         if self.egocentric_actions and self.clip_sample and self.clip_sample_range < 2**0.5:
             raise ValueError(
                 f"MattDiffConfig.clip_sample_range={self.clip_sample_range} must be >= sqrt(2) with "
@@ -129,6 +176,62 @@ class MattDiffConfig(DiffusionConfig):
             )
         # Building the sub-configs validates every encoder field with a message naming it.
         self.frame_encoder_config()
+
+    @property
+    def safe_dynamics_known(self) -> bool:
+        return None not in (
+            self.safe_max_step_px,
+            self.safe_momentum,
+            self.safe_footprint_px,
+            self.safe_px_per_cell,
+        )
+
+    def set_safety_dynamics_from_provenance(self, env_params: dict) -> None:
+        """Fill the unset ``safe_*`` dynamics fields from a dataset's recorded env parameters."""
+        agent, ego = env_params["agent"], env_params["ego"]
+        if self.safe_max_step_px is None:
+            self.safe_max_step_px = float(agent["max_step"])
+        if self.safe_momentum is None:
+            self.safe_momentum = float(agent["momentum"])
+        if self.safe_footprint_px is None:
+            self.safe_footprint_px = float(agent["footprint_px"])
+        if self.safe_px_per_cell is None:
+            self.safe_px_per_cell = float(ego["px_per_cell"])
+        self.safety_dynamics()
+
+    def safety_dynamics(self) -> SafetyDynamics:
+        """The dynamics safe sampling predicts with; raises naming the unset fields."""
+        missing = [
+            name
+            for name in ("safe_max_step_px", "safe_momentum", "safe_footprint_px", "safe_px_per_cell")
+            if getattr(self, name) is None
+        ]
+        if missing:
+            raise ValueError(
+                f"MattDiffConfig: safe_sampling needs {missing}; they are read from the training "
+                "dataset's meta/matt_build.json, or set them (e.g. --policy.safe_momentum=0.5)"
+            )
+        try:
+            return SafetyDynamics(
+                max_step_px=float(self.safe_max_step_px),  # type: ignore[arg-type]
+                momentum=float(self.safe_momentum),  # type: ignore[arg-type]
+                footprint_px=float(self.safe_footprint_px),  # type: ignore[arg-type]
+                px_per_cell=float(self.safe_px_per_cell),  # type: ignore[arg-type]
+                ego_size=self.map_size,
+                margin_px=self.safe_margin_px,
+            )
+        except ValueError as exc:
+            raise ValueError(f"MattDiffConfig.safe_*: {exc}") from None
+
+    @property
+    def motion_dim(self) -> int:
+        """Width of the ego-motion conditioning: 3 per earlier observation step (0 when off)."""
+        return 3 * (self.n_obs_steps - 1) if self.motion_input else 0
+
+    @property
+    def global_cond_dim(self) -> int:
+        """Width of the U-Net's global conditioning: T_o * cond_dim + motion_dim."""
+        return self.n_obs_steps * self.cond_dim + self.motion_dim
 
     def map_encoder_config(self) -> MapEncoderConfig:
         return map_encoder_config_of(self)

@@ -8,7 +8,8 @@ K slots, S ego-map side, D = ``config.cond_dim``):
   ``observation.target_mask (B, T_o, K)``, ``observation.ego_map (B, T_o, 4, S, S)``,
   ``action (B, H, 2)`` (normalised), ``action_is_pad (B, H)``;
 * per frame t: c_t = FrameEncoder(ego_map_t, targets_t, mask_t, pose_t) (B, D);
-  o_t = [c_(t-T_o+1), ..., c_t] -> U-Net global conditioning (B, T_o * D);
+  o_t = [c_(t-T_o+1), ..., c_t, m_t] -> U-Net global conditioning (B, T_o * D + M), where
+  m_t = ego_motion(pose_(t-T_o+1 .. t)) (B, M = 3 (T_o - 1)) when ``motion_input`` (else M = 0);
 * ``predict_action_chunk`` returns (B, T_a, 2) = actions for steps t .. t+T_a-1
   (the sampled trajectory covers t-T_o+1 .. t-T_o+H); ``select_action`` returns (B, 2).
 
@@ -18,7 +19,9 @@ policy's observation queue, so a new chunk reuses the embeddings of the previous
 
 from __future__ import annotations
 
+import json
 from collections import deque
+from pathlib import Path
 
 import torch
 from einops import rearrange, repeat
@@ -36,11 +39,17 @@ from torch import Tensor, nn
 
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
 from lerobot_matt.policies.matt_diff.encoders import FrameEncoder
-from lerobot_matt.policies.matt_diff.encoders.egocentric import agent_to_world_vectors, world_to_agent_vectors
+from lerobot_matt.policies.matt_diff.encoders.egocentric import (
+    agent_to_world_vectors,
+    ego_motion,
+    world_to_agent_vectors,
+)
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
+from lerobot_matt.policies.matt_diff.safe_sampling import SafetyCounters, select_chunk
 
-# Queue key of the cached per-frame embeddings c_t (internal; never a dataset or env key).
-OBS_MATT_COND = "observation.matt_diff_cond"
+# Queue keys of the cached per-frame embeddings z_map / z_target (internal; never dataset or env keys).
+OBS_MATT_MAP = "observation.matt_diff_map"
+OBS_MATT_TARGET = "observation.matt_diff_target"
 
 
 class MattDiffModel(DiffusionModel):
@@ -51,7 +60,7 @@ class MattDiffModel(DiffusionModel):
         nn.Module.__init__(self)
         self.config = config
         self.frame_encoder = FrameEncoder(config.frame_encoder_config())
-        self.unet = DiffusionConditionalUnet1d(config, global_cond_dim=config.cond_dim * config.n_obs_steps)
+        self.unet = DiffusionConditionalUnet1d(config, global_cond_dim=config.global_cond_dim)
         if config.compile_model:
             self.unet = torch.compile(self.unet, mode=config.compile_mode)  # type: ignore[assignment]
         self.noise_scheduler = _make_noise_scheduler(
@@ -110,39 +119,100 @@ class MattDiffModel(DiffusionModel):
 
     def encode_frames(self, batch: dict[str, Tensor]) -> Tensor:
         """Single frames (no time axis): state (N, 3), targets (N, K, 5), mask (N, K), ego_map (N, 4, S, S)
-        -> c (N, D)."""
-        ego_map = batch[OBS_EGO_MAP] if self.config.use_map_encoder else None
-        return self.frame_encoder(ego_map, batch[OBS_TARGETS], batch[OBS_TARGET_MASK], batch[OBS_STATE])
+        -> c (N, D), each frame as the current frame of a window (its map encoded)."""
+        z_map, z_target = self.encode_frame_parts(batch)
+        return self.frame_encoder.fuse_parts(z_map, z_target)
+
+    def encode_frame_parts(self, batch: dict[str, Tensor]) -> tuple[Tensor | None, Tensor]:
+        """Single frames -> (z_map (N, E_m) or None without the map encoder, z_target (N, E_t))."""
+        enc = self.frame_encoder
+        z_target = enc.target_encoder(batch[OBS_TARGETS], batch[OBS_TARGET_MASK], batch[OBS_STATE])
+        z_map = enc.encode_map(batch[OBS_EGO_MAP]) if self.config.use_map_encoder else None
+        return z_map, z_target
+
+    def fuse_window(self, z_map: Tensor | None, z_target: Tensor) -> Tensor:
+        """z_map (B, T_o, E_m) or None, z_target (B, T_o, E_t) -> c (B, T_o, D); the maps of the frames
+        before the latest ``map_obs_steps`` are replaced by the learned absent-map embedding."""
+        b, t = z_target.shape[:2]
+        k = self.config.map_obs_steps
+        if z_map is not None and k is not None and k < t:
+            z_map = torch.cat(
+                [repeat(self.frame_encoder.no_map(1), "1 e -> b t e", b=b, t=t - k), z_map[:, t - k :]], 1
+            )
+        flat_map = None if z_map is None else rearrange(z_map, "b t e -> (b t) e")
+        c = self.frame_encoder.fuse_parts(flat_map, rearrange(z_target, "b t e -> (b t) e"))
+        return rearrange(c, "(b t) d -> b t d", b=b)
 
     def encode_observations(self, batch: dict[str, Tensor]) -> Tensor:
-        """Windows (B, T_o, ...) -> per-step embeddings (B, T_o, D)."""
+        """Windows (B, T_o, ...) -> per-step embeddings (B, T_o, D); only the latest ``map_obs_steps``
+        ego maps are encoded."""
         self.check_batch(batch, with_time=True)
-        b = batch[OBS_STATE].shape[0]
-        flat = {k: rearrange(batch[k], "b t ... -> (b t) ...") for k in self._required_keys()}
-        return rearrange(self.encode_frames(flat), "(b t) d -> b t d", b=b)
+        b, t = batch[OBS_STATE].shape[:2]
+        enc = self.frame_encoder
+        flat = {
+            k: rearrange(batch[k], "b t ... -> (b t) ...") for k in (OBS_STATE, OBS_TARGETS, OBS_TARGET_MASK)
+        }
+        z_target = rearrange(
+            enc.target_encoder(flat[OBS_TARGETS], flat[OBS_TARGET_MASK], flat[OBS_STATE]),
+            "(b t) e -> b t e",
+            b=b,
+        )
+        z_map = None
+        if self.config.use_map_encoder:
+            k = t if self.config.map_obs_steps is None else min(self.config.map_obs_steps, t)
+            maps = rearrange(batch[OBS_EGO_MAP][:, t - k :], "b t ... -> (b t) ...")
+            z_map = rearrange(enc.encode_map(maps), "(b t) e -> b t e", b=b)  # (B, k, E_m)
+            if k < t:
+                z_map = torch.cat([z_map.new_zeros(b, t - k, z_map.shape[-1]), z_map], dim=1)
+        return self.fuse_window(z_map, z_target)
+
+    def global_conditioning(self, cond: Tensor, poses: Tensor) -> Tensor:
+        """cond (B, T_o, D) embeddings, poses (B, T_o, 3) -> o_t (B, T_o * D + M)."""
+        n_obs = self.config.n_obs_steps
+        if cond.shape[1] != n_obs or poses.shape[1] != n_obs:
+            raise ValueError(
+                f"expected {n_obs} embeddings and poses per sample, got {cond.shape[1]} and {poses.shape[1]}"
+            )
+        flat = rearrange(cond, "b t d -> b (t d)")
+        if not self.config.motion_input:
+            return flat
+        return torch.cat([flat, ego_motion(poses, self.config.motion_scale_px)], dim=-1)
 
     def _prepare_global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
-        """o_t = [c_(t-T_o+1), ..., c_t] flattened: (B, T_o * D)."""
-        return rearrange(self.encode_observations(batch), "b t d -> b (t d)")
+        """o_t from a batch of windows: (B, T_o * D + M)."""
+        return self.global_conditioning(self.encode_observations(batch), batch[OBS_STATE])
+
+    def sample_trajectories(
+        self, cond: Tensor, poses: Tensor, noise: Tensor | None = None, n_samples: int = 1
+    ) -> Tensor:
+        """cond (B, T_o, D), poses (B, T_o, 3) -> world-frame action trajectories (B, S, horizon, 2)
+        (normalised), S = ``n_samples`` independent draws in one batched denoising pass; ``noise``
+        (B * S, horizon, 2) fixes the draws."""
+        b = cond.shape[0]
+        global_cond = self.global_conditioning(cond, poses)  # (B, G)
+        global_cond = repeat(global_cond, "b g -> (b s) g", s=n_samples)
+        sample = self.conditional_sample(b * n_samples, global_cond=global_cond, noise=noise)
+        heading = repeat(poses[:, -1, 2], "b -> (b s)", s=n_samples)
+        if self.config.egocentric_actions:
+            sample = agent_to_world_vectors(sample, heading)  # (B * S, horizon, 2)
+        return rearrange(sample, "(b s) h a -> b s h a", s=n_samples)
+
+    def executed_slice(self, trajectories: Tensor) -> Tensor:
+        """(..., horizon, 2) -> the T_a executed actions (..., T_a, 2) for steps t .. t+T_a-1."""
+        start = self.config.n_obs_steps - 1
+        return trajectories[..., start : start + self.config.n_action_steps, :]
 
     def generate_actions_from_embeddings(
-        self, cond: Tensor, heading: Tensor, noise: Tensor | None = None
+        self, cond: Tensor, poses: Tensor, noise: Tensor | None = None
     ) -> Tensor:
-        """cond (B, T_o, D), heading (B,) of the current frame -> world-frame actions (B, T_a, 2) for
-        steps t .. t+T_a-1 (normalised)."""
-        b, n_obs, _ = cond.shape
-        if n_obs != self.config.n_obs_steps:
-            raise ValueError(f"expected {self.config.n_obs_steps} embeddings per sample, got {n_obs}")
-        sample = self.conditional_sample(b, global_cond=rearrange(cond, "b t d -> b (t d)"), noise=noise)
-        if self.config.egocentric_actions:
-            sample = agent_to_world_vectors(sample, heading)  # (B, horizon, 2)
-        start = n_obs - 1
-        return sample[:, start : start + self.config.n_action_steps]  # (B, T_a, 2)
+        """cond (B, T_o, D), poses (B, T_o, 3) -> world-frame actions (B, T_a, 2) for steps
+        t .. t+T_a-1 (normalised)."""
+        return self.executed_slice(self.sample_trajectories(cond, poses, noise=noise)[:, 0])
 
     def generate_actions(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
         """Windows (B, T_o, ...) -> world-frame actions (B, T_a, 2) (normalised)."""
         cond = self.encode_observations(batch)  # (B, T_o, D)
-        return self.generate_actions_from_embeddings(cond, batch[OBS_STATE][:, -1, 2], noise=noise)
+        return self.generate_actions_from_embeddings(cond, batch[OBS_STATE], noise=noise)
 
     def compute_loss(self, batch: dict[str, Tensor]) -> Tensor:
         if self.config.egocentric_actions:
@@ -165,7 +235,20 @@ class MattDiffPolicy(DiffusionPolicy):
         require_package("diffusers", extra="diffusion")
         PreTrainedPolicy.__init__(self, config)
         config.validate_features()
+        if config.safe_sampling and not config.safe_dynamics_known:
+            meta = kwargs.get("dataset_meta")
+            root = getattr(meta, "root", None)
+            provenance = Path(root) / "meta" / "matt_build.json" if root is not None else None
+            if provenance is not None and provenance.is_file():
+                env_params = json.loads(provenance.read_text(encoding="utf-8")).get("env_params")
+                if env_params:
+                    config.set_safety_dynamics_from_provenance(env_params)
+            config.safety_dynamics()  # a clear error naming the fields when they are still unknown
+        if config.safe_sampling and not config.use_map_encoder:
+            raise ValueError("MattDiffConfig.safe_sampling needs the ego map (use_map_encoder=True)")
         self.config: MattDiffConfig = config
+        # Per-policy counts of safe-sampling interventions since construction (never reset by reset()).
+        self.safety_counters = SafetyCounters()
         self._queues: dict[str, deque] = {}
         # Same attribute name as the parent: state-dict prefix and get_optim_params keep working.
         self.diffusion: MattDiffModel = MattDiffModel(config)
@@ -174,7 +257,9 @@ class MattDiffPolicy(DiffusionPolicy):
     def reset(self) -> None:
         """Clear the embedding and action queues; call on env.reset()."""
         self._queues = {
-            OBS_MATT_COND: deque(maxlen=self.config.n_obs_steps),
+            OBS_MATT_MAP: deque(maxlen=self.config.n_obs_steps),
+            OBS_MATT_TARGET: deque(maxlen=self.config.n_obs_steps),
+            OBS_STATE: deque(maxlen=self.config.n_obs_steps),
             ACTION: deque(maxlen=self.config.n_action_steps),
         }
 
@@ -199,14 +284,37 @@ class MattDiffPolicy(DiffusionPolicy):
     def select_action(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
         """One action (B, 2) (normalised) from the current frame (B, ...); a new chunk every T_a calls."""
         self.diffusion.check_batch(batch, with_time=False)
-        cond = self.diffusion.encode_frames(batch)  # (B, D), each frame encoded exactly once
-        self._queues = populate_queues(self._queues, {OBS_MATT_COND: cond})
+        z_map, z_target = self.diffusion.encode_frame_parts(batch)  # each frame encoded exactly once
+        frame = {OBS_MATT_TARGET: z_target, OBS_STATE: batch[OBS_STATE]}
+        if z_map is not None:
+            frame[OBS_MATT_MAP] = z_map
+        self._queues = populate_queues(self._queues, frame)
         if len(self._queues[ACTION]) == 0:
-            window = torch.stack(list(self._queues[OBS_MATT_COND]), dim=1)  # (B, T_o, D)
-            heading = batch[OBS_STATE][:, 2]  # (B,) the current frame's
-            actions = self.diffusion.generate_actions_from_embeddings(window, heading, noise=noise)
+            maps = torch.stack(list(self._queues[OBS_MATT_MAP]), dim=1) if z_map is not None else None
+            targets = torch.stack(list(self._queues[OBS_MATT_TARGET]), dim=1)  # (B, T_o, E_t)
+            window = self.diffusion.fuse_window(maps, targets)  # (B, T_o, D)
+            poses = torch.stack(list(self._queues[OBS_STATE]), dim=1)  # (B, T_o, 3)
+            if self.config.safe_sampling:
+                actions = self._safe_chunk(window, poses, batch[OBS_EGO_MAP], noise)
+            else:
+                actions = self.diffusion.generate_actions_from_embeddings(window, poses, noise=noise)
             self._queues[ACTION].extend(actions.transpose(0, 1))
         return self._queues[ACTION].popleft()
+
+    def _safe_chunk(self, window: Tensor, poses: Tensor, ego_map: Tensor, noise: Tensor | None) -> Tensor:
+        """The executed chunk (B, T_a, 2) chosen among ``safe_n_candidates`` draws (one batched pass)."""
+        cfg = self.config
+        dyn = cfg.safety_dynamics()
+        n = cfg.safe_n_candidates
+        trajectories = self.diffusion.sample_trajectories(window, poses, noise=noise, n_samples=n)
+        candidates = self.diffusion.executed_slice(trajectories)  # (B, N, T_a, 2)
+        # The agent's own velocity from the observed poses (zero at an episode start, T_o = 1).
+        velocity = (
+            poses[:, -1, :2] - poses[:, -2, :2] if poses.shape[1] > 1 else torch.zeros_like(poses[:, -1, :2])
+        )
+        return select_chunk(
+            candidates, poses[:, -1], velocity, ego_map, dyn, cfg.safe_comfort_px, self.safety_counters
+        )
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, None]:
         """Training loss (epsilon / sample MSE from LeRobot's diffusion) for a batch of windows."""

@@ -20,6 +20,7 @@ class EncoderFields(Protocol):
     use_map_encoder: bool
     map_channels: int
     map_size: int
+    map_input_pool: int
     map_stem_channels: tuple[int, ...]
     map_token_stages: tuple[int, ...]
     map_patch_sizes: tuple[int, ...]
@@ -43,6 +44,7 @@ def map_encoder_config_of(cfg: EncoderFields) -> MapEncoderConfig:
     return MapEncoderConfig(
         in_channels=cfg.map_channels,
         image_size=cfg.map_size,
+        input_pool=cfg.map_input_pool,
         stem_channels=tuple(cfg.map_stem_channels),
         token_stages=tuple(cfg.map_token_stages),
         patch_sizes=tuple(cfg.map_patch_sizes),

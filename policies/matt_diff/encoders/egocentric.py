@@ -58,3 +58,17 @@ def world_to_agent_vectors(vectors: Tensor, theta: Tensor) -> Tensor:
 def agent_to_world_vectors(vectors: Tensor, theta: Tensor) -> Tensor:
     """Inverse of ``world_to_agent_vectors``: (B, T, 2) agent frame -> world frame."""
     return torch.einsum("bji,btj->bti", rotation_world_to_agent(theta), vectors)
+
+
+def ego_motion(poses: Tensor, scale_px: float) -> Tensor:
+    """poses (B, T, 3) world frame, oldest first -> (B, 3 * (T - 1)): each earlier pose in the agent
+    frame of the last one, (dx, dy) / ``scale_px`` and the wrapped heading difference [rad].
+
+    The egocentric encoders see each frame in its own frame, so this is the only input from which the
+    agent's own velocity (the momentum state of the dynamics) can be read.
+    """
+    current = poses[:, -1]  # (B, 3)
+    earlier = poses[:, :-1]  # (B, T-1, 3)
+    rel = world_to_agent_points(earlier[..., :2], current) / scale_px  # (B, T-1, 2)
+    dtheta = torch.remainder(earlier[..., 2] - current[:, None, 2] + torch.pi, 2 * torch.pi) - torch.pi
+    return rearrange(torch.cat([rel, dtheta[..., None]], dim=-1), "b t f -> b (t f)")

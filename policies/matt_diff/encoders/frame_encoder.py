@@ -42,6 +42,8 @@ class FrameEncoder(nn.Module):
         if config.map_encoder is not None:
             width += config.map_encoder.embed_dim
             self.map_norm: nn.Module = nn.LayerNorm(config.map_encoder.embed_dim)
+            # Stands in for z_map of the older frames when only the latest map_obs_steps are encoded.
+            self.map_absent = nn.Parameter(torch.zeros(1, config.map_encoder.embed_dim))
         else:
             self.map_norm = nn.Identity()
         self.fuse = nn.Sequential(nn.Linear(width, config.cond_dim), nn.LayerNorm(config.cond_dim))
@@ -50,10 +52,26 @@ class FrameEncoder(nn.Module):
     def uses_map(self) -> bool:
         return self.map_encoder is not None
 
+    def encode_map(self, ego_map: Tensor) -> Tensor:
+        """ego_map (N, 4, S, S) -> z_map (N, E_m) (normalised)."""
+        if self.map_encoder is None:
+            raise ValueError("FrameEncoder was built without a map encoder")
+        return self.map_norm(self.map_encoder(ego_map))
+
+    def no_map(self, n: int) -> Tensor:
+        """(n, E_m) copies of the learned embedding of a frame whose map is not encoded."""
+        return self.map_absent.expand(n, -1)
+
+    def fuse_parts(self, z_map: Tensor | None, z_target: Tensor) -> Tensor:
+        """z_map (N, E_m) or None (ablation), z_target (N, E_t) -> c (N, D)."""
+        parts = [z_target] if z_map is None else [z_map, z_target]
+        return self.fuse(torch.cat(parts, dim=-1))
+
     def forward(self, ego_map: Tensor | None, targets: Tensor, mask: Tensor, pose: Tensor) -> Tensor:
-        parts = [self.target_encoder(targets, mask, pose)]  # (N, E_t)
+        z_target = self.target_encoder(targets, mask, pose)  # (N, E_t)
+        z_map = None
         if self.map_encoder is not None:
             if ego_map is None:
                 raise ValueError("FrameEncoder was built with a map encoder but got ego_map=None")
-            parts.insert(0, self.map_norm(self.map_encoder(ego_map)))  # (N, E_m)
-        return self.fuse(torch.cat(parts, dim=-1))
+            z_map = self.encode_map(ego_map)  # (N, E_m)
+        return self.fuse_parts(z_map, z_target)

@@ -24,6 +24,9 @@ class MapEncoderConfig:
     """Sizes of the map encoder.
 
     in_channels / image_size: the ego map is (in_channels, image_size, image_size).
+    input_pool: the ego map is average-pooled by this factor before the stem (1 = full resolution). The
+        cpu preset uses 2 (4 px per cell instead of 2): a 4x cheaper stem; thin walls survive as partial
+        values, because an average never drops a cell.
     stem_channels: output channels of the stride-2 CNN stages (stage i has side image_size / 2^(i+1)).
     token_stages: indices of the stages whose feature maps become tokens (multi-resolution).
     patch_sizes: patch side per token stage (non-overlapping).
@@ -32,6 +35,7 @@ class MapEncoderConfig:
 
     in_channels: int = 4
     image_size: int = 128
+    input_pool: int = 1
     stem_channels: tuple[int, ...] = (128, 128, 128)
     token_stages: tuple[int, ...] = (1, 2)
     patch_sizes: tuple[int, ...] = (4, 2)
@@ -40,6 +44,11 @@ class MapEncoderConfig:
     def __post_init__(self) -> None:
         if self.in_channels <= 0:
             raise ValueError(f"MapEncoderConfig.in_channels must be > 0, got {self.in_channels}")
+        if self.input_pool < 1 or self.image_size % self.input_pool != 0:
+            raise ValueError(
+                f"MapEncoderConfig.input_pool={self.input_pool} must be >= 1 and divide "
+                f"image_size={self.image_size}"
+            )
         if not self.stem_channels or any(c <= 0 for c in self.stem_channels):
             raise ValueError(f"MapEncoderConfig.stem_channels must be positive, got {self.stem_channels}")
         if not self.token_stages or len(self.token_stages) != len(self.patch_sizes):
@@ -61,7 +70,7 @@ class MapEncoderConfig:
                 )
 
     def stage_side(self, stage: int) -> int:
-        side = self.image_size
+        side = self.image_size // self.input_pool
         for _ in range(stage + 1):
             if side % 2 != 0:
                 raise ValueError(
@@ -150,7 +159,10 @@ class MapEncoder(nn.Module):
             raise ValueError(
                 f"MapEncoder expects ego_map of shape (N, *{expected}), got {tuple(ego_map.shape)}"
             )
-        x = decode_ego_map(ego_map) * self.in_scale + self.in_bias
+        x = decode_ego_map(ego_map)
+        if cfg.input_pool > 1:
+            x = nn.functional.avg_pool2d(x, cfg.input_pool)  # (N, C, S/p, S/p)
+        x = x * self.in_scale + self.in_bias
         feats = []
         for conv_stage in self.stages:
             x = conv_stage(x)

@@ -27,6 +27,15 @@ TINY = {
     "down_dims": (16, 32),
     "diffusion_step_embed_dim": 16,
     "num_inference_steps": 3,
+    # Plain sampling unless a test asks for it (tests/policies/matt_diff/test_safe_sampling.py).
+    "safe_sampling": False,
+}
+# The env's dynamics under the reference preset, as a dataset's provenance records them.
+SAFE_DYNAMICS = {
+    "safe_max_step_px": 10.0,
+    "safe_momentum": 0.5,
+    "safe_footprint_px": 5.0,
+    "safe_px_per_cell": 2.0,
 }
 
 
@@ -52,6 +61,7 @@ def make_config() -> Callable[..., MattDiffConfig]:
             "output_features": {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(2,))},
             "device": "cpu",
             "push_to_hub": False,
+            **SAFE_DYNAMICS,  # as a policy built from a dataset has them
         }
         if tiny:
             kwargs.update(TINY)

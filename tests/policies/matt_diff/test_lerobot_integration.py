@@ -39,9 +39,16 @@ def run(cmd: list[str], cwd: Path) -> None:
 def test_make_policy_from_dataset_metadata(synthetic_dataset: Callable[..., Path]) -> None:
     root = synthetic_dataset()
     meta = LeRobotDatasetMetadata("local/matt_synthetic", root=root)
-    policy = make_policy(MattDiffConfig(device="cpu"), ds_meta=meta)
+    policy = make_policy(MattDiffConfig(device="cpu", safe_sampling=False), ds_meta=meta)
     assert isinstance(policy, MattDiffPolicy)
     assert policy.config.input_features[OBS_EGO_MAP].type is FeatureType.STATE
+
+
+def test_safe_sampling_needs_recorded_dynamics(synthetic_dataset: Callable[..., Path]) -> None:
+    # The synthetic stand-in world records no env parameters, so safe sampling cannot know the dynamics.
+    meta = LeRobotDatasetMetadata("local/matt_synthetic", root=synthetic_dataset())
+    with pytest.raises(ValueError, match=r"safe_sampling needs \['safe_max_step_px', 'safe_momentum'"):
+        make_policy(MattDiffConfig(device="cpu"), ds_meta=meta)
 
 
 def test_dataset_without_a_feature_fails_at_construction(synthetic_dataset: Callable[..., Path]) -> None:
@@ -50,7 +57,7 @@ def test_dataset_without_a_feature_fails_at_construction(synthetic_dataset: Call
     with pytest.raises(
         ValueError, match=r"missing input feature 'observation.target_mask' \(expected shape \(K,\)"
     ):
-        make_policy(MattDiffConfig(device="cpu"), ds_meta=meta)
+        make_policy(MattDiffConfig(device="cpu", safe_sampling=False), ds_meta=meta)
 
 
 @pytest.mark.slow

@@ -42,7 +42,10 @@ def test_global_conditioning_shape(make_config: Callable[..., MattDiffConfig], m
     policy = build(cfg)
     window = make_window(cfg, batch=2)
     assert policy.diffusion.encode_observations(window).shape == (2, 3, cfg.cond_dim)
-    assert policy.diffusion._prepare_global_conditioning(window).shape == (2, 3 * cfg.cond_dim)
+    # T_o embeddings plus the 2 earlier poses in the current agent frame (3 numbers each).
+    assert policy.diffusion._prepare_global_conditioning(window).shape == (2, 3 * cfg.cond_dim + 6)
+    no_motion = build(make_config(n_obs_steps=3, motion_input=False))
+    assert no_motion.diffusion._prepare_global_conditioning(window).shape == (2, 3 * cfg.cond_dim)
 
 
 def test_predict_action_chunk_directly(
@@ -132,15 +135,17 @@ def test_each_frame_is_encoded_once(make_config: Callable[..., MattDiffConfig], 
     cfg = make_config(n_obs_steps=3, n_action_steps=4)
     policy = build(cfg)
     encoded: list[int] = []
-    policy.diffusion.frame_encoder.register_forward_hook(lambda m, args, out: encoded.append(out.shape[0]))
+    mapped: list[int] = []
+    enc = policy.diffusion.frame_encoder
+    enc.target_encoder.register_forward_hook(lambda m, args, out: encoded.append(out.shape[0]))
+    assert enc.map_encoder is not None
+    enc.map_encoder.register_forward_hook(lambda m, args, out: mapped.append(out.shape[0]))
     chunks: list[int] = []
     unet_forward = policy.diffusion.generate_actions_from_embeddings
 
-    def counting(
-        cond: torch.Tensor, heading: torch.Tensor, noise: torch.Tensor | None = None
-    ) -> torch.Tensor:
+    def counting(cond: torch.Tensor, poses: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
         chunks.append(cond.shape[1])
-        return unet_forward(cond, heading, noise)
+        return unet_forward(cond, poses, noise)
 
     policy.diffusion.generate_actions_from_embeddings = counting  # type: ignore[method-assign]
     for step in range(10):
@@ -148,23 +153,38 @@ def test_each_frame_is_encoded_once(make_config: Callable[..., MattDiffConfig], 
         assert action.shape == (2, 2)
     # 10 steps -> 10 single-frame encodings of the batch (never the 3-frame window again), 3 chunks.
     assert encoded == [2] * 10
+    assert mapped == [2] * 10
     assert chunks == [3, 3, 3]
-    assert len(policy._queues["observation.matt_diff_cond"]) == 3
+    assert len(policy._queues["observation.matt_diff_map"]) == 3
+    assert len(policy._queues["observation.matt_diff_target"]) == 3
     policy.reset()
     assert all(len(q) == 0 for q in policy._queues.values())
 
 
+@pytest.mark.parametrize("map_obs_steps", [None, 1, 2])
 def test_cached_embeddings_equal_fresh_encoding(
-    make_config: Callable[..., MattDiffConfig], make_frame: Frame
+    make_config: Callable[..., MattDiffConfig], make_frame: Frame, map_obs_steps: int | None
 ) -> None:
-    cfg = make_config(n_obs_steps=3, n_action_steps=2)
+    # The per-frame cache of select_action gives the same window embeddings as encoding the window,
+    # also when only the latest map_obs_steps ego maps count.
+    cfg = make_config(n_obs_steps=3, n_action_steps=2, map_obs_steps=map_obs_steps)
     policy = build(cfg)
+    with torch.no_grad():
+        policy.diffusion.frame_encoder.map_absent.normal_()  # a non-zero absent-map embedding
     frames = [make_frame(batch=1, seed=s) for s in range(4)]
     for f in frames:
         policy.select_action(f)
-    cached = torch.stack(list(policy._queues["observation.matt_diff_cond"]), dim=1)
+    maps = torch.stack(list(policy._queues["observation.matt_diff_map"]), dim=1)
+    targets = torch.stack(list(policy._queues["observation.matt_diff_target"]), dim=1)
+    cached = policy.diffusion.fuse_window(maps, targets)
     window = {k: torch.stack([f[k] for f in frames[1:]], dim=1) for k in frames[0]}
-    torch.testing.assert_close(cached, policy.diffusion.encode_observations(window))
+    fresh = policy.diffusion.encode_observations(window)
+    torch.testing.assert_close(cached, fresh)
+    # The oldest frame's map matters exactly when it is encoded.
+    window[OBS_EGO_MAP] = window[OBS_EGO_MAP].clone()
+    window[OBS_EGO_MAP][:, 0] = 1.0 - window[OBS_EGO_MAP][:, 0]
+    changed = policy.diffusion.encode_observations(window)
+    assert torch.equal(changed[:, 0], fresh[:, 0]) == (map_obs_steps is not None)
 
 
 def test_ablation_without_map(

@@ -24,16 +24,20 @@ def normalizer(pre: object) -> NormalizerProcessorStep:
     return next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep))  # type: ignore[attr-defined]
 
 
-def test_inputs_raw_action_minmax(make_config: Callable[..., MattDiffConfig], make_frame: Callable) -> None:
+def test_inputs_raw_actions_identity(
+    make_config: Callable[..., MattDiffConfig], make_frame: Callable
+) -> None:
+    # Actions are the env's [-1, 1] fractions of max_step: asymmetric dataset min/max must not shift them
+    # (the agent-frame rotation is only exact on unshifted, isotropic values).
     cfg = make_config()
     pre, post = make_pre_post_processors(cfg, dataset_stats=stats())
     frame = make_frame(batch=2)
-    batch = {**frame, ACTION: torch.tensor([[10.0, -10.0], [0.0, 5.0]])}
+    batch = {**frame, ACTION: torch.tensor([[0.9, -1.0], [0.0, 0.5]])}
     out = pre(batch)
     for key in (OBS_STATE, OBS_TARGETS, OBS_TARGET_MASK, OBS_EGO_MAP):
         torch.testing.assert_close(out[key], frame[key], rtol=0, atol=0)
-    torch.testing.assert_close(out[ACTION], torch.tensor([[1.0, -1.0], [0.0, 0.5]]))
-    torch.testing.assert_close(post(out[ACTION]), batch[ACTION])
+    torch.testing.assert_close(out[ACTION], batch[ACTION], rtol=0, atol=0)
+    torch.testing.assert_close(post(out[ACTION]), batch[ACTION], rtol=0, atol=0)
 
 
 def test_normalised_keys_follow_config(make_config: Callable[..., MattDiffConfig]) -> None:
