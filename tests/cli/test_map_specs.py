@@ -75,3 +75,16 @@ def test_evaluate_refuses_a_plan_per_episode(capsys: pytest.CaptureFixture[str],
     argv = ["evaluate", "--map", "procedural-tight", "--methods", "stationary", "--episodes", "1"]
     assert main([*argv, "--max-steps", "5", "--out", str(tmp_path / "ev")]) == 2
     assert "procedural-tight:SEED" in capsys.readouterr().err
+
+
+def test_floorplans_writes_grey_level_pngs_that_load_back(tmp_path: Path, capsys) -> None:
+    import numpy as np
+
+    from lerobot_matt.envs.world import load_map
+
+    assert main(["floorplans", "procedural-tight:3", "procedural-maze:1", "--out", str(tmp_path)]) == 0
+    for spec in ("procedural-tight:3", "procedural-maze:1"):
+        png = tmp_path / f"{spec.replace(':', '_')}.png"
+        np.testing.assert_array_equal(load_map(str(png)).free, load_map(spec).free)
+    assert "procedural-maze_1.png" in capsys.readouterr().out
+    assert main(["floorplans", "procedural-tight", "--out", str(tmp_path)]) == 2  # needs a seed
