@@ -31,3 +31,21 @@ def test_longer_plan_extends_shorter_one(tmp_path: Path) -> None:
         "uncertainty-based hybrid",
         "time-based hybrid",
     ]
+
+
+def test_procedural_builds_mix_tight_and_roomy_plans(tmp_path: Path) -> None:
+    from lerobot_matt.envs.world import load_map
+
+    plan = make_plan(BuildConfig(repo_id="u/n", root=tmp_path, maps=("procedural",), episodes=24, seed=0))
+    # The rollout loads procedural:<map seed>; the mixed family makes it tight or roomy.
+    sides = [max(load_map(f"procedural:{s.map_seed}").free.shape) for s in plan]
+    tight = sum(side <= 600 for side in sides)
+    assert 6 <= tight <= 18, sides
+
+
+def test_fixed_and_per_episode_family_specs_in_a_plan(tmp_path: Path) -> None:
+    maps = ("procedural-tight:7", "procedural-maze")
+    plan = make_plan(BuildConfig(repo_id="u/n", root=tmp_path, maps=maps, episodes=6, seed=0))
+    assert Counter(s.map_spec for s in plan) == {m: 3 for m in maps}
+    # Only bare 'procedural' gets a plan seed from the build; other families draw theirs in the env.
+    assert all(s.map_seed is None for s in plan)
