@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import math
 import time
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
@@ -53,6 +54,7 @@ class Expert(ABC):
         self.mode_counts: dict[str, int] = {EXPLORE: 0, TRACK: 0}
         self._rng = np.random.default_rng(0)
         self._max_step_px = 10.0
+        self._momentum = 0.0
 
     def reset(self, occupancy: Any, world_params: Any, rng: np.random.Generator) -> None:
         free = np.asarray(occupancy.free, dtype=bool)
@@ -75,6 +77,11 @@ class Expert(ABC):
             planner.stats.query_cpu_ms.clear()
             planner.stats.search_ms.clear()
         self.explorer.reset(rng)
+        # The heading turns by heading_smoothing of the gap per step: look until 80 % of it is closed.
+        alpha = float(getattr(getattr(world_params, "agent", None), "heading_smoothing", 1.0))
+        turn = math.ceil(math.log(0.2) / math.log(1.0 - alpha)) if alpha < 1.0 else 1
+        self.explorer.look_steps = max(self.params.frontier.look_steps, turn)
+        self._momentum = momentum
         self.tracker.reset()
         self.mode = EXPLORE
         self.decision_s = 0.0
@@ -113,8 +120,12 @@ class Expert(ABC):
             # Turn the FoV (it follows the motion) onto the frontier just reached: a small step toward it.
             d = look - view.xy
             n = float(np.hypot(*d))
-            step = d / n * min(self.params.frontier.look_px, n) if n > 1e-6 else np.zeros(2)
-            return self.nav.follower.safe(view.xy, np.asarray(view.velocity), step)
+            want = d / n * min(self.params.frontier.look_px, n) if n > 1e-6 else np.zeros(2)
+            # Cancel the momentum so that the motion, and with it the heading, points at the interface.
+            m = self._momentum
+            vel = np.asarray(view.velocity, dtype=np.float64)
+            step = np.clip((want - m * vel) / (1.0 - m), -self._max_step_px, self._max_step_px)
+            return self.nav.follower.safe(view.xy, vel, step)
         goal = self.explorer.goal(view)
         action, status = self.nav.step(view.xy, np.asarray(view.velocity), goal)
         self.explorer.notify(status)

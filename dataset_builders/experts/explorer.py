@@ -55,6 +55,7 @@ class FrontierExplorer:
         self._arrived_at_frontier = False
         self.look_xy: np.ndarray | None = None
         self._look_left = 0
+        self.look_steps = self.params.look_steps
         self.recent: deque[np.ndarray] = deque(maxlen=self.params.recent_goals)
         self.tabu: deque[np.ndarray] = deque(maxlen=self.params.recent_goals)
         self.n_selections = 0
@@ -89,7 +90,7 @@ class FrontierExplorer:
         p = self.params
         if self._look_left <= 0 and self.goal_xy is not None and self.goal_kind == "frontier":
             if self.look_xy is not None and float(np.hypot(*(self.goal_xy - view.xy))) <= p.goal_reached_px:
-                self._look_left = p.look_steps
+                self._look_left = self.look_steps
         if self._look_left <= 0 or self.look_xy is None:
             return None
         self._look_left -= 1

@@ -88,7 +88,7 @@ def test_narrow_gap_spawn_gets_out(make_env, legacy: bool) -> None:
     assert expert.nav is not None
     counts = expert.nav.fallback_counts
     assert (counts["relaxed-margin"] + counts["start-relaxed"] > 0) == legacy
-    assert np.hypot(ws.pose[0] - 120.0, ws.pose[1] - 80.0) > 15.0  # it moved out of the gap
+    assert abs(ws.pose[0] - 120.0) > 8.0  # it left the gap (the wall spans x = 116..124)
 
 
 def test_failed_query_is_not_repeated_every_step(make_grid, caplog, monkeypatch) -> None:
