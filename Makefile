@@ -45,7 +45,7 @@ STEPS ?= 4000
 DQN_STEPS ?= 100000
 TRAIN = $(BIN)/lerobot-train --dataset.repo_id=local/matt_train --dataset.root=$(OUT)/dataset \
 	--steps=$(STEPS) --batch_size=16 --num_workers=1 --save_freq=1000 --log_freq=100 --seed=1000
-METHODS = matt_diff=$(OUT)/train/matt_diff,matt_diff_safe=$(OUT)/train/matt_diff,matt_diff_nomap=$(OUT)/train/matt_diff_nomap,bc=$(OUT)/train/matt_bc,dqn=$(OUT)/train/dqn,frontier,uncertainty,time,stationary,never_detect
+METHODS = matt_diff=$(OUT)/train/matt_diff,matt_diff_safe=$(OUT)/train/matt_diff,matt_diff_shield=$(OUT)/train/matt_diff,matt_diff_nomap=$(OUT)/train/matt_diff_nomap,bc=$(OUT)/train/matt_bc,dqn=$(OUT)/train/dqn,frontier,uncertainty,time,stationary,never_detect
 
 .PHONY: reproduce
 reproduce: $(STAMP)
@@ -53,7 +53,7 @@ reproduce: $(STAMP)
 		--experts frontier,uncertainty,time --episodes $(EPISODES) --max-steps 1000 --workers 2 --seed 0 \
 		--env-kwargs '{"preset": "reference", "collision_mode": "block"}' --resume
 	$(TRAIN) --config_path=policies/matt_diff/presets/cpu.json --output_dir=$(OUT)/train/matt_diff
-	$(TRAIN) --config_path=policies/matt_diff/presets/cpu.json --policy.use_map_encoder=false \
+	$(TRAIN) --config_path=policies/matt_diff/presets/cpu.json --policy.use_map_encoder=false --policy.safe_sampling=false \
 		--output_dir=$(OUT)/train/matt_diff_nomap
 	$(TRAIN) --config_path=policies/matt_bc/presets/cpu.json --policy.heading_input=true \
 		--output_dir=$(OUT)/train/matt_bc

@@ -59,6 +59,16 @@ class BuildConfig:
     def __post_init__(self) -> None:
         if isinstance(self.perturbation, dict):
             object.__setattr__(self, "perturbation", PerturbationConfig(**self.perturbation))
+        if not isinstance(self.perturbation, PerturbationConfig):
+            raise ValueError(
+                f"BuildConfig.perturbation must be a PerturbationConfig, got {self.perturbation!r}"
+            )
+        if self.perturbation.active and self.env_kwargs.get("collision_mode") != "block":
+            # A perturbed step into a wall would end (terminate) or freeze the episode it should teach.
+            raise ValueError(
+                "BuildConfig.perturbation (recovery data) needs env_kwargs collision_mode='block', got "
+                f"{self.env_kwargs.get('collision_mode')!r}"
+            )
         object.__setattr__(self, "root", Path(self.root))
         object.__setattr__(self, "maps", tuple(str(m) for m in self.maps))
         object.__setattr__(self, "experts", tuple(self.experts))

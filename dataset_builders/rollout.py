@@ -69,7 +69,9 @@ class RolloutSource:
         from lerobot_matt.dataset_builders.experts.view import ExpertView
 
         env = self._env(spec.map_spec)
-        options = {"map": f"{PROCEDURAL}:{spec.map_seed}"} if spec.map_spec == PROCEDURAL else None
+        options: dict[str, Any] | None = (
+            {"map": f"{PROCEDURAL}:{spec.map_seed}"} if spec.map_spec == PROCEDURAL else None
+        )
         obs, _ = env.reset(seed=spec.episode_seed, options=options)
         u: Any = env.unwrapped
         perturb = plan_episode(self.config.perturbation, spec.episode_seed, spec.max_steps)

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_matt.policies.matt_diff.presets import preset_path
+from lerobot_matt.pretrained import SHIPPED_MATT_DIFF
 
 # Procedural maps of the demo dataset come from generator seeds drawn by the builder from --seed; the
 # evaluation map uses a fixed seed far outside that range so it is held out.
@@ -99,7 +100,7 @@ def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> PipelineOutputs:
         out / "evaluate",
     )
     if fresh:
-        for path in (dataset, train, lerobot_eval, matt_eval):
+        for path in (dataset, train, lerobot_eval, matt_eval, cfg.out / "lerobot_eval_shipped"):
             shutil.rmtree(path, ignore_errors=True)
     repo_id = "local/matt_demo"
     if not (dataset / "meta" / "info.json").exists():
@@ -118,6 +119,8 @@ def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> PipelineOutputs:
                 f"--max-steps={cfg.episode_steps}",
                 "--workers=2",
                 f"--seed={cfg.seed}",
+                "--recovery",
+                '--env-kwargs={"collision_mode": "block"}',
             ],
         )
     checkpoint = train / "checkpoints" / "last" / "pretrained_model"
@@ -155,6 +158,33 @@ def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> PipelineOutputs:
                 f"--output_dir={lerobot_eval}",
             ],
         )
+    # The model this repository ships, evaluated next to the one the demo trains (a trained agent within
+    # the demo's time).
+    shipped = SHIPPED_MATT_DIFF if (SHIPPED_MATT_DIFF / "config.json").is_file() else None
+    lerobot_evals = [lerobot_eval / "eval_info.json"]
+    if shipped is not None:
+        shipped_eval = cfg.out / "lerobot_eval_shipped"
+        lerobot_evals.append(shipped_eval / "eval_info.json")
+        if not (shipped_eval / "eval_info.json").exists():
+            shutil.rmtree(shipped_eval, ignore_errors=True)
+            _run(
+                "evaluate the shipped model pretrained/matt_diff_cpu with lerobot-eval",
+                [
+                    _bin("lerobot-eval"),
+                    f"--policy.path={shipped}",
+                    "--env.type=matt_tracking",
+                    f'--env.env_kwargs={{"map": "{HELD_OUT_MAP}"}}',
+                    f"--env.episode_length={cfg.eval_steps}",
+                    f"--eval.n_episodes={cfg.eval_episodes}",
+                    f"--eval.batch_size={cfg.eval_episodes}",
+                    "--policy.device=cpu",
+                    f"--env.episode_metrics_path={shipped_eval / 'episode_metrics.jsonl'}",
+                    f"--output_dir={shipped_eval}",
+                ],
+            )
+    methods = f"matt_diff={checkpoint},matt_diff_safe={checkpoint}"
+    if shipped is not None:
+        methods += f",matt_diff@shipped={shipped},matt_diff_safe@shipped={shipped}"
     if not (matt_eval / "results.md").exists():
         _run(
             "evaluate with lerobot-matt evaluate (held-out procedural map)",
@@ -164,7 +194,7 @@ def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> PipelineOutputs:
                 f"--map={HELD_OUT_MAP}",
                 f"--episodes={cfg.eval_episodes}",
                 f"--seeds=0-{cfg.eval_episodes - 1}",
-                f"--methods=matt_diff={checkpoint},frontier,stationary",
+                f"--methods={methods},frontier,stationary",
                 "--protocol=paper",
                 f"--max-steps={cfg.eval_steps}",
                 "--workers=2",
@@ -174,6 +204,6 @@ def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> PipelineOutputs:
     return PipelineOutputs(
         dataset=dataset,
         checkpoint=checkpoint,
-        lerobot_evals=[lerobot_eval / "eval_info.json"],
+        lerobot_evals=lerobot_evals,
         evaluations=[matt_eval / "results.json"],
     )

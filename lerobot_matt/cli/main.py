@@ -19,6 +19,7 @@ _SUBCOMMANDS: tuple[tuple[str, str], ...] = (
     ("lerobot_matt.cli.evaluate", "top"),
     ("lerobot_matt.cli.train_dqn", "top"),
     ("lerobot_matt.cli.diagnose", "top"),
+    ("lerobot_matt.cli.val_loss", "top"),
     ("lerobot_matt.cli.floorplans", "top"),
     ("lerobot_matt.cli.perf_env", "perf"),
     ("lerobot_matt.cli.perf_experts", "perf"),

@@ -19,6 +19,15 @@ from typing import Any
 import torch
 
 
+def _preset_names() -> tuple[str, ...]:
+    from lerobot_matt.policies.matt_diff.presets import PRESET_NAMES
+
+    return PRESET_NAMES
+
+
+PRESET_NAMES = _preset_names()
+
+
 def _config(preset: str, inference_steps: int | None) -> Any:
     from lerobot_matt.envs.presets import make_params
     from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
@@ -246,18 +255,36 @@ def _run(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(args.threads)
     result: dict[str, Any] = {"preset": args.preset, "threads": args.threads}
-    result["inference"] = measure_inference(args.preset, args.inference_steps, args.repeats)
-    if args.root is not None:
-        result["training"] = measure_training(
-            args.preset,
-            Path(args.root),
-            args.repo_id,
-            args.batch_size,
-            args.num_workers,
-            args.train_steps,
-            args.repeats,
-            args.mp_context,
-        )
+
+    def measure(preset: str) -> dict[str, Any]:
+        out: dict[str, Any] = {"inference": measure_inference(preset, args.inference_steps, args.repeats)}
+        if args.root is not None:
+            out["training"] = measure_training(
+                preset,
+                Path(args.root),
+                args.repo_id,
+                args.batch_size,
+                args.num_workers,
+                args.train_steps,
+                args.repeats,
+                args.mp_context,
+            )
+        return out
+
+    result.update(measure(args.preset))
+    if args.baseline is not None:
+        # Same run, same box: speed is reported as a ratio to the baseline preset.
+        base = measure(args.baseline)
+        result["baseline"] = {"preset": args.baseline, **base}
+        inf, binf = result["inference"], base["inference"]
+        result["ratios_vs_baseline"] = {
+            "chunk_cpu_ms_select_action": inf["chunk_cpu_ms_select_action"]
+            / binf["chunk_cpu_ms_select_action"],
+        }
+        if "training" in base:
+            result["ratios_vs_baseline"]["training_samples_per_s"] = (
+                result["training"]["samples_per_s"] / base["training"]["samples_per_s"]
+            )
     if args.json:
         print(json.dumps(result))
         return 0
@@ -282,7 +309,10 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = subparsers.add_parser("policy", help="MATT-Diff parameters, CPU ms per chunk, training samples/s")
-    p.add_argument("--preset", choices=("cpu", "paper"), default="cpu")
+    p.add_argument("--preset", choices=PRESET_NAMES, default="cpu")
+    p.add_argument(
+        "--baseline", choices=PRESET_NAMES, default=None, help="also measure this preset; report ratios"
+    )
     p.add_argument("--inference-steps", type=int, default=None, help="override num_inference_steps")
     p.add_argument("--repeats", type=int, default=5, help="runs; every figure is the median")
     p.add_argument("--threads", type=int, default=1, help="torch threads (the target is for 1)")

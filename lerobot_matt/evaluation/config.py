@@ -24,18 +24,24 @@ class MethodSpec:
     Attributes:
         kind: the registry name (``matt_diff``, ``bc``, ``dqn``, ``frontier``, ``stationary``, ...).
         checkpoint: a LeRobot ``pretrained_model`` directory or an SB3 ``.zip`` (learned kinds only).
+        tag: tells two rows of one kind apart (``matt_diff_safe@4k=CKPT``: label ``matt_diff_safe@4k``).
     """
 
     kind: str
     checkpoint: Path | None = None
+    tag: str | None = None
 
     def __post_init__(self) -> None:
         if not re.fullmatch(r"[a-z][a-z0-9_]*", self.kind):
             raise EvaluationInputError(f"MethodSpec.kind must be a lower-case identifier, got {self.kind!r}")
+        if self.tag is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", self.tag):
+            raise EvaluationInputError(
+                f"MethodSpec.tag must be letters, digits, '_', '.', '-'; got {self.tag!r}"
+            )
 
     @property
     def label(self) -> str:
-        return self.kind
+        return self.kind if self.tag is None else f"{self.kind}@{self.tag}"
 
 
 @dataclass(frozen=True)
@@ -119,7 +125,8 @@ def parse_seeds(text: str) -> tuple[int, ...]:
 
 
 def parse_methods(text: str) -> tuple[MethodSpec, ...]:
-    """``"matt_diff=CKPT,frontier,stationary"`` -> method specs (checkpoint after ``=``)."""
+    """``"matt_diff=CKPT,matt_diff@short=CKPT2,frontier"`` -> method specs (checkpoint after ``=``, an
+    optional ``@TAG`` names a second row of the same kind)."""
     specs: list[MethodSpec] = []
     for part in text.split(","):
         part = part.strip()
@@ -129,7 +136,10 @@ def parse_methods(text: str) -> tuple[MethodSpec, ...]:
         if sep and not path:
             raise EvaluationInputError(f"--methods: {kind!r} has '=' but no checkpoint path")
         try:
-            specs.append(MethodSpec(kind=kind.strip(), checkpoint=Path(path).expanduser() if path else None))
+            name, _, tag = kind.strip().partition("@")
+            specs.append(
+                MethodSpec(kind=name, checkpoint=Path(path).expanduser() if path else None, tag=tag or None)
+            )
         except EvaluationInputError as exc:
             raise EvaluationInputError(f"--methods: bad method name {kind!r} ({exc})") from exc
     if not specs:

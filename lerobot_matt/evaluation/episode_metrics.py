@@ -28,6 +28,11 @@ BEHAVIOUR_METRICS: dict[str, tuple[str, str]] = {
     "collision_terminated": ("coll. end", "episode terminated by a collision (paper protocol), 0/1"),
     "path_length": ("path [px]", "path length"),
     "episode_steps": ("steps", "env steps taken"),
+    "interventions": (
+        "interventions",
+        "safety interventions: chunks replaced by safe sampling (matt_diff_safe), steps replaced by the "
+        "privileged shield (*_shield); NaN for other methods",
+    ),
 }
 
 
@@ -78,6 +83,7 @@ def behaviour_metrics(record: EpisodeRecord) -> dict[str, float]:
         "collision_terminated": float(record.terminated and bool(record.collided[-1])),
         "path_length": float(np.hypot(steps[:, 0], steps[:, 1]).sum()),
         "episode_steps": float(record.n_steps),
+        "interventions": math.nan,  # filled by the runner from the method's own count
     }
 
 

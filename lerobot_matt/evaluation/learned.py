@@ -28,6 +28,7 @@ class ExpectedPolicy:
 
 EXPECTED: dict[str, ExpectedPolicy] = {
     "matt_diff": ExpectedPolicy("matt_diff", use_map_encoder=True),
+    "matt_diff_safe": ExpectedPolicy("matt_diff", use_map_encoder=True),
     "matt_diff_nomap": ExpectedPolicy("matt_diff", use_map_encoder=False),
     "bc": ExpectedPolicy("matt_bc"),
 }
@@ -112,7 +113,17 @@ class LeRobotPolicyMethod:
         )
         self._torch = torch
 
+    @property
+    def interventions(self) -> int | None:
+        """Safe-sampling interventions since the last ``reset`` (None for a policy without them)."""
+        counters = getattr(self.policy, "safety_counters", None)
+        if counters is None or not getattr(self.policy.config, "safe_sampling", False):
+            return None
+        return counters.interventions - self._interventions_at_reset
+
     def reset(self, seed: int) -> None:
+        counters = getattr(self.policy, "safety_counters", None)
+        self._interventions_at_reset = counters.interventions if counters is not None else 0
         self._torch.manual_seed(seed)
         self.policy.reset()
         self.preprocessor.reset()

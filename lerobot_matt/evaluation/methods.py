@@ -140,12 +140,12 @@ def _expert_kind(name: str, description: str) -> MethodKind:
     return MethodKind(name=name, needs_checkpoint=False, build=build, description=description)
 
 
-def _learned_kind(name: str, description: str) -> MethodKind:
+def _learned_kind(name: str, description: str, overrides: dict[str, Any] | None = None) -> MethodKind:
     def build(spec: MethodSpec, device: str) -> Method:
         from lerobot_matt.evaluation.learned import LeRobotPolicyMethod
 
         assert spec.checkpoint is not None
-        return LeRobotPolicyMethod(name, spec.checkpoint, device)
+        return LeRobotPolicyMethod(name, spec.checkpoint, device, overrides=overrides)
 
     def validate(spec: MethodSpec) -> None:
         from lerobot_matt.evaluation.learned import validate_policy_checkpoint
@@ -158,8 +158,10 @@ def _learned_kind(name: str, description: str) -> MethodKind:
     )
 
 
-def _shielded_kind(name: str, base: str, description: str) -> MethodKind:
-    learned = _learned_kind(base, description)
+def _shielded_kind(
+    name: str, base: str, description: str, overrides: dict[str, Any] | None = None
+) -> MethodKind:
+    learned = _learned_kind(base, description, overrides)
 
     def build(spec: MethodSpec, device: str) -> Method:
         from lerobot_matt.evaluation.safety import SafetyShield
@@ -186,15 +188,35 @@ def _validate_dqn(spec: MethodSpec) -> None:
 
 
 for _kind in (
-    _learned_kind("matt_diff", "MATT-Diff policy checkpoint (policy type matt_diff, with map encoder)"),
+    # matt_diff is the plain policy (no safe sampling, whatever the checkpoint's default); matt_diff_safe
+    # is the same checkpoint with its own safe sampling (observation only, like lerobot-eval gets it).
     _learned_kind(
-        "matt_diff_nomap", "MATT-Diff w/o map encoder (policy type matt_diff, use_map_encoder=false)"
+        "matt_diff",
+        "MATT-Diff policy checkpoint (policy type matt_diff), plain sampling",
+        {"safe_sampling": False},
+    ),
+    _learned_kind(
+        "matt_diff_safe",
+        "the matt_diff checkpoint with safe sampling (--policy.safe_sampling, the observation alone)",
+        {"safe_sampling": True},
+    ),
+    _learned_kind(
+        "matt_diff_nomap",
+        "MATT-Diff w/o map encoder (policy type matt_diff, use_map_encoder=false)",
+        {"safe_sampling": False},  # safe sampling needs the ego map
     ),
     _learned_kind("bc", "behaviour cloning baseline (policy type matt_bc)"),
     _shielded_kind(
-        "matt_diff_safe", "matt_diff", "matt_diff behind the collision shield (evaluation/safety.py)"
+        "matt_diff_shield",
+        "matt_diff",
+        "plain matt_diff behind the privileged collision shield (reads the true map; evaluation/safety.py)",
+        {"safe_sampling": False},
     ),
-    _shielded_kind("bc_safe", "bc", "bc behind the collision shield (evaluation/safety.py)"),
+    _shielded_kind(
+        "bc_shield",
+        "bc",
+        "bc behind the privileged collision shield (reads the true map; evaluation/safety.py)",
+    ),
     MethodKind(
         name="dqn",
         needs_checkpoint=True,

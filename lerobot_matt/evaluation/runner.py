@@ -106,7 +106,11 @@ class _Worker:
         )
         base: Any = self.env.unwrapped
         sigma_bar = float(base.params.kalman.sigma_bar_px)
-        return evaluate_record(record, sigma_bar_px=sigma_bar, cov_cap_px=REFERENCE_COV_CAP_PX)
+        result = evaluate_record(record, sigma_bar_px=sigma_bar, cov_cap_px=REFERENCE_COV_CAP_PX)
+        interventions = getattr(self.methods[task.spec], "interventions", None)
+        if interventions is not None:
+            result.behaviour["interventions"] = float(interventions)
+        return result
 
 
 _WORKER: _Worker | None = None

@@ -1,4 +1,4 @@
-"""A collision shield around any evaluation method (rows ``matt_diff_safe``, ``bc_safe``).
+"""A collision shield around any evaluation method (rows ``matt_diff_shield``, ``bc_shield``).
 
 The paper names missing safety guarantees as MATT-Diff's main failure mode (collisions end episodes; the
 released policy froze at a wall in 19 of 20 episodes) and proposes a constrained inference layer as

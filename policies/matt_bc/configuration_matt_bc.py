@@ -64,13 +64,13 @@ class MattBcConfig(PreTrainedConfig):
     use_map_encoder: bool = True
     map_channels: int = 4
     map_size: int = 128
-    map_input_pool: int = 1
+    map_input_pool: int = 2
     map_stem_channels: tuple[int, ...] = (16, 32, 64)
-    map_token_stages: tuple[int, ...] = (1, 2)
-    map_patch_sizes: tuple[int, ...] = (4, 2)
+    map_token_stages: tuple[int, ...] = (2,)
+    map_patch_sizes: tuple[int, ...] = (1,)
     map_embed_dim: int = 64
     map_n_heads: int = 4
-    map_n_layers: int = 2
+    map_n_layers: int = 1
     map_n_features: int = 32
     map_mlp_ratio: float = 2.0
     map_dropout: float = 0.0

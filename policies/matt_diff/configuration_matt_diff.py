@@ -68,16 +68,16 @@ class MattDiffConfig(DiffusionConfig):
     # Map encoder. map_obs_steps: the ego maps of only the latest k observation steps are encoded (None =
     # all T_o, the paper); older steps keep their targets and poses, their map is a learned embedding.
     use_map_encoder: bool = True
-    map_obs_steps: int | None = None
+    map_obs_steps: int | None = 1
     map_channels: int = 4
     map_size: int = 128
-    map_input_pool: int = 1
+    map_input_pool: int = 2
     map_stem_channels: tuple[int, ...] = (16, 32, 64)
-    map_token_stages: tuple[int, ...] = (1, 2)
-    map_patch_sizes: tuple[int, ...] = (4, 2)
+    map_token_stages: tuple[int, ...] = (2,)
+    map_patch_sizes: tuple[int, ...] = (1,)
     map_embed_dim: int = 64
     map_n_heads: int = 4
-    map_n_layers: int = 2
+    map_n_layers: int = 1
     map_n_features: int = 32
     map_mlp_ratio: float = 2.0
     map_dropout: float = 0.0
@@ -160,6 +160,11 @@ class MattDiffConfig(DiffusionConfig):
         if self.map_obs_steps is not None and not 1 <= self.map_obs_steps <= self.n_obs_steps:
             raise ValueError(
                 f"MattDiffConfig.map_obs_steps={self.map_obs_steps} must be None or in [1, n_obs_steps]"
+            )
+        if self.safe_sampling and not self.use_map_encoder:
+            raise ValueError(
+                "MattDiffConfig.safe_sampling checks chunks against the ego map, which use_map_encoder=False "
+                "does not read: set safe_sampling=False (--policy.safe_sampling=false) for the no-map model"
             )
         if self.safe_n_candidates < 1:
             raise ValueError(f"MattDiffConfig.safe_n_candidates must be >= 1, got {self.safe_n_candidates}")

@@ -244,8 +244,6 @@ class MattDiffPolicy(DiffusionPolicy):
                 if env_params:
                     config.set_safety_dynamics_from_provenance(env_params)
             config.safety_dynamics()  # a clear error naming the fields when they are still unknown
-        if config.safe_sampling and not config.use_map_encoder:
-            raise ValueError("MattDiffConfig.safe_sampling needs the ego map (use_map_encoder=True)")
         self.config: MattDiffConfig = config
         # Per-policy counts of safe-sampling interventions since construction (never reset by reset()).
         self.safety_counters = SafetyCounters()

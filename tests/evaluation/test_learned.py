@@ -31,6 +31,11 @@ _TINY: dict[str, dict[str, Any]] = {
         "down_dims": (16, 32),
         "diffusion_step_embed_dim": 16,
         "num_inference_steps": 2,
+        # As a policy trained on a built dataset records them (the reference preset's dynamics).
+        "safe_max_step_px": 10.0,
+        "safe_momentum": 0.5,
+        "safe_footprint_px": 5.0,
+        "safe_px_per_cell": 2.0,
     },
     "matt_bc": {**TINY_ENCODERS, "head_hidden_dims": (32,)},
 }
@@ -49,6 +54,8 @@ def make_policy_checkpoint(tmp_path: Path) -> Callable[..., Path]:
         }
         if overrides.get("use_map_encoder", True):
             features[OBS_EGO_MAP] = PolicyFeature(type=FeatureType.STATE, shape=(4, 128, 128))
+        elif policy_type == "matt_diff":
+            overrides["safe_sampling"] = False  # it reads the ego map
         cls = {"matt_diff": MattDiffConfig, "matt_bc": MattBcConfig}[policy_type]
         cfg = cls(
             input_features=features,

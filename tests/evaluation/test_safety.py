@@ -46,7 +46,7 @@ def test_shield_passes_safe_actions_through(make_tiny_map: Callable[[int], Path]
 
 
 def test_shielded_kinds_are_registered() -> None:
-    for name in ("matt_diff_safe", "bc_safe"):
+    for name in ("matt_diff_shield", "bc_shield"):
         assert get_method_kind(name).needs_checkpoint
 
 

@@ -1,4 +1,5 @@
-"""Training presets for ``lerobot-train --config_path=<preset>``: ``cpu`` (default sizes) and ``paper``."""
+"""Training presets for ``lerobot-train --config_path=<preset>``: ``cpu`` (default sizes), ``paper``,
+and ``cpu_legacy`` (the cpu sizes before the leaner map encoder; the benchmark baseline)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-PRESET_NAMES = ("cpu", "paper")
+PRESET_NAMES = ("cpu", "paper", "cpu_legacy")
 
 
 def preset_path(name: str) -> Path:
