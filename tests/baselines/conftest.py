@@ -13,7 +13,7 @@ import lerobot_matt  # noqa: F401  (registers the gym id)
 from lerobot_matt._registration import GYM_ID
 from lerobot_matt.baselines.dqn_config import DqnConfig
 
-SMALL_MAP = "procedural:3"
+SMALL_MAP = "procedural-roomy:3"  # a fixed roomy plan (procedural:3 may be tight or roomy)
 
 # Sizes that keep a few hundred training steps to seconds on one CPU thread.
 TINY_DQN: dict[str, Any] = {
@@ -55,7 +55,7 @@ def trained_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from lerobot_matt.baselines.dqn_training import train_dqn
 
     torch.set_num_threads(1)
-    config = DqnConfig(maps=(SMALL_MAP, "procedural:4"), timesteps=300, seed=7, **TINY_DQN)
+    config = DqnConfig(maps=(SMALL_MAP, "procedural-roomy:4"), timesteps=300, seed=7, **TINY_DQN)
     out = tmp_path_factory.mktemp("dqn") / "ckpt"
     train_dqn(config, out, progress=False)
     return out

@@ -33,7 +33,7 @@ def _observations(make_env: Callable[..., gym.Env], n: int = 25) -> list[dict[st
 def test_training_writes_a_checkpoint_with_metadata(trained_checkpoint: Path) -> None:
     assert (trained_checkpoint / MODEL_FILE).is_file()
     meta = json.loads((trained_checkpoint / META_FILE).read_text())
-    assert meta["type"] == "dqn" and meta["config"]["maps"] == ["procedural:3", "procedural:4"]
+    assert meta["type"] == "dqn" and meta["config"]["maps"] == ["procedural-roomy:3", "procedural-roomy:4"]
     assert 300 <= meta["training"]["timesteps_done"] < 310 and meta["training"]["env_steps_per_s"] > 0
     ckpt = read_checkpoint(trained_checkpoint / MODEL_FILE)  # the zip path works too
     assert ckpt.directory == trained_checkpoint and ckpt.config.seed == 7 and ckpt.max_step_px == 10.0
