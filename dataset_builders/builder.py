@@ -23,8 +23,10 @@ from typing import Any
 
 from tqdm import tqdm
 
+from lerobot_matt.dataset_builders.build_totals import build_totals, format_totals
 from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.episode import EpisodeRecord, with_stats
+from lerobot_matt.dataset_builders.experts.fallback_report import FallbackReport
 from lerobot_matt.dataset_builders.features import dataset_features
 from lerobot_matt.dataset_builders.journal import journal_path, journaled_indices, read_journal, write_journal
 from lerobot_matt.dataset_builders.plan import EpisodeSpec, make_plan
@@ -50,6 +52,7 @@ class BuildSummary:
     bytes_on_disk: int
     per_expert_and_map: dict[tuple[str, str], int] = field(default_factory=dict)
     replayed_episodes: int = 0  # finished before an interruption, written from the journal
+    totals: dict[str, Any] = field(default_factory=dict)  # build_totals of every episode
 
     @property
     def frames_per_s(self) -> float:
@@ -71,6 +74,8 @@ class BuildSummary:
             "  episodes per expert and map:",
         ]
         lines += [f"    {e:<12} {m}: {n}" for (e, m), n in sorted(self.per_expert_and_map.items())]
+        if self.totals:
+            lines += [f"  {line}" for line in format_totals(self.totals)]
         return "\n".join(lines)
 
 
@@ -184,6 +189,7 @@ def _completed_summary(config: BuildConfig, meta: dict[str, Any], t0: float) -> 
         per_expert_and_map={
             (r["expert"], r["map"]): r["episodes"] for r in meta["episodes_per_expert_and_map"]
         },
+        totals=meta.get("totals", {}),
     )
 
 
@@ -215,6 +221,7 @@ def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
 
             pending: collections.deque[AsyncResult | _FromJournal] = collections.deque()
             queue = iter(todo)
+            fallbacks = FallbackReport()  # one warning per build when the rate is abnormal
             window = 2 * config.workers
             for spec in queue:
                 pending.append(submit(spec))
@@ -226,6 +233,11 @@ def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
                 if next_spec is not None:
                     pending.append(submit(next_spec))
                 store.write(record)
+                fallbacks.add(
+                    f"{record.spec.index} ({record.spec.expert} on {record.spec.map_spec})",
+                    record.provenance.get("expert_fallbacks", {}),
+                    int(record.provenance.get("expert_decisions", 0)),
+                )
                 new_frames += record.length
                 bar.update(1)
                 bar.set_postfix(
@@ -267,6 +279,7 @@ def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
         bytes_on_disk=dir_size(config.root),
         per_expert_and_map=dict(counts),
         replayed_episodes=len(journaled),
+        totals=build_totals(store.episodes),
     )
 
 

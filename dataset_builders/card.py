@@ -10,6 +10,7 @@ from huggingface_hub import DatasetCard
 from lerobot.datasets.io_utils import load_info
 from lerobot.datasets.utils import create_lerobot_dataset_card
 
+from lerobot_matt.dataset_builders.build_totals import format_totals
 from lerobot_matt.dataset_builders.features import EXPERT_TASKS
 
 CARD_TAGS = ["matt-diff", "active-target-tracking", "expert-demonstrations", "lerobot_policy_matt_diff"]
@@ -21,6 +22,7 @@ def card_description(build_meta: dict[str, Any]) -> str:
     rows = build_meta.get("episodes_per_expert_and_map", [])
     table = "\n".join(f"| {r['expert']} | `{r['map']}` | {r['episodes']} |" for r in rows)
     git = build_meta.get("git", {})
+    totals_lines = format_totals(build_meta["totals"]) if build_meta.get("totals") else []
     versions = ", ".join(f"{k} {v}" for k, v in build_meta.get("versions", {}).items() if v)
     return "\n".join(
         [
@@ -33,6 +35,10 @@ def card_description(build_meta: dict[str, Any]) -> str:
             + ", ".join(f"{e} (`{EXPERT_TASKS[e]}`)" for e in build_meta["build_config"]["experts"]),
             f"- **Maps:** {', '.join(m['spec'] for m in build_meta.get('maps', []))}",
             f"- **Built with:** {versions}; git commit `{git.get('commit')}` (dirty: {git.get('dirty')})",
+            *(f"- **{line.split(':', 1)[0].capitalize()}:**{line.split(':', 1)[1]}" for line in totals_lines),
+            "- **Recovery settings** (`build_config.perturbation`; DART: executed = label + noise, the label "
+            "is the expert's clean action): "
+            + ", ".join(f"{k} {v}" for k, v in build_meta["build_config"].get("perturbation", {}).items()),
             "- **Ego map:** `observation.ego_map` is stored as uint8 codes; the env's float32 values are "
             "`codes / 255` (`lerobot_matt.dataset_builders.features.decode_ego_map`).",
             "",

@@ -148,6 +148,8 @@ class RolloutSource:
             "collisions": collisions,
             "expert_mode_counts": dict(getattr(expert, "mode_counts", {})),
             "perturbation": perturb.provenance() | {"start_xy_th": start},
+            "expert_fallbacks": dict(getattr(expert, "fallback_counts", {})),
+            "expert_decisions": int(getattr(expert, "n_decisions", 0)),
             "stop_labels_repaired": repaired,
             "stop_frames_dropped": dropped,
         }

@@ -32,6 +32,7 @@ from typing import Any
 
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from lerobot_matt.dataset_builders.build_totals import build_totals
 from lerobot_matt.dataset_builders.card import write_card
 from lerobot_matt.dataset_builders.episode import EpisodeRecord
 from lerobot_matt.dataset_builders.fast_write import fast_save_episode
@@ -330,6 +331,7 @@ class DatasetStore:
             "episodes_per_expert_and_map": [
                 {"expert": e, "map": m, "episodes": n} for (e, m), n in sorted(counts.items())
             ],
+            "totals": build_totals(self.episodes),
         }
         (self.root / BUILD_META).parent.mkdir(parents=True, exist_ok=True)
         write_jsonl_atomic(self.root / EPISODES_META, self.episodes)

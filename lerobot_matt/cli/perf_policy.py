@@ -89,7 +89,10 @@ def parameter_counts(policy: Any) -> dict[str, int]:
         "total": count(policy),
         "map_encoder": count(enc.map_encoder),
         "target_encoder": count(enc.target_encoder),
-        "fusion": count(enc.fuse) + count(enc.map_norm),
+        # The fusion layer, the map LayerNorm and the absent-map embedding of the older frames.
+        "fusion": count(enc.fuse)
+        + count(enc.map_norm)
+        + (enc.map_absent.numel() if enc.map_encoder is not None else 0),
         "unet": count(model.unet),
     }
 
