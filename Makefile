@@ -62,3 +62,23 @@ reproduce: $(STAMP)
 	for p in reference paper; do $(BIN)/lerobot-matt evaluate --map $(MAPS)/evaluation_map.png \
 		--episodes 20 --seeds 57-76 --max-steps 1000 --methods $(METHODS) --protocol $$p --workers 2 \
 		--out $(OUT)/eval_$$p || exit 1; done
+
+# The shipped model pretrained/matt_diff_cpu (docs/policy.md): recovery data on procedural plans only
+# (evaluation_map.png stays out of distribution), the cpu preset, the figures its slow test re-checks.
+SHIP ?= outputs/ship
+.PHONY: ship
+ship: $(STAMP)
+	$(BIN)/lerobot-matt build-dataset --repo-id local/matt_procedural --root $(SHIP)/dataset --maps procedural \
+		--experts frontier,uncertainty,time --episodes 120 --max-steps 1000 --workers 2 --seed 0 --recovery \
+		--env-kwargs '{"preset": "reference", "collision_mode": "block"}' --resume
+	$(BIN)/lerobot-matt build-dataset --repo-id local/matt_procedural_val --root $(SHIP)/dataset_val --maps procedural \
+		--experts frontier,uncertainty,time --episodes 9 --max-steps 1000 --workers 2 --seed 777 --recovery \
+		--env-kwargs '{"preset": "reference", "collision_mode": "block"}' --resume
+	$(BIN)/lerobot-train --config_path=policies/matt_diff/presets/cpu.json --dataset.repo_id=local/matt_procedural \
+		--dataset.root=$(SHIP)/dataset --steps=10000 --batch_size=32 --num_workers=1 --save_freq=1000 \
+		--log_freq=100 --seed=1000 --output_dir=$(SHIP)/train/matt_diff 2>&1 | tee $(SHIP)/train_matt_diff.log
+	$(BIN)/lerobot-matt val-loss --train-dir $(SHIP)/train/matt_diff --root $(SHIP)/dataset_val \
+		--train-log $(SHIP)/train_matt_diff.log --log-freq 100 --out $(SHIP)/val_main
+	rm -rf pretrained/matt_diff_cpu && mkdir -p pretrained
+	cp -r $(SHIP)/train/matt_diff/checkpoints/last/pretrained_model pretrained/matt_diff_cpu
+	$(BIN)/python -m lerobot_matt.pretrained pretrained/matt_diff_cpu

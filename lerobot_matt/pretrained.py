@@ -19,3 +19,62 @@ def shipped_matt_diff() -> Path:
             "(pretrained/matt_diff_cpu), not with the installed package"
         )
     return SHIPPED_MATT_DIFF
+
+
+# The figures the shipped model documents (figures.json) and the slow test re-checks: 2 episodes on a
+# procedural plan no build uses, under the dynamics the model was trained with.
+FIGURES_MAP = "procedural:900001"
+FIGURES_SEEDS = (0, 1)
+FIGURES_PROTOCOL = "reference"
+FIGURES_STEPS = 300
+FIGURE_KEYS = ("collision_freeze", "collision_terminated", "targets_ever_detected", "explored_fraction")
+
+
+def write_figures(model_dir: Path, out_dir: Path) -> Path:
+    """Evaluate ``model_dir`` with safe sampling on the documented episodes; write ``figures.json`` there."""
+    import json
+
+    from lerobot_matt.evaluation.config import EvaluateConfig, parse_methods
+    from lerobot_matt.evaluation.runner import evaluate
+
+    cfg = EvaluateConfig(
+        map_spec=FIGURES_MAP,
+        methods=parse_methods(f"matt_diff_safe={model_dir}"),
+        seeds=FIGURES_SEEDS,
+        protocol=FIGURES_PROTOCOL,
+        max_steps=FIGURES_STEPS,
+        out_dir=out_dir,
+        n_snapshots=1,
+        progress=False,
+    )
+    out = evaluate(cfg)
+    episodes = [
+        {
+            "seed": e.seed,
+            **{k: e.behaviour[k] for k in FIGURE_KEYS},
+            "nll": e.paper["nll"],
+            "entropy": e.paper["entropy"],
+        }
+        for e in out.episodes
+    ]
+    figures = {
+        "map": FIGURES_MAP,
+        "seeds": list(FIGURES_SEEDS),
+        "protocol": FIGURES_PROTOCOL,
+        "max_steps": FIGURES_STEPS,
+        "episodes": episodes,
+    }
+    path = model_dir / "figures.json"
+    path.write_text(json.dumps(figures, indent=1) + "\n")
+    return path
+
+
+if __name__ == "__main__":
+    import sys
+
+    import torch
+
+    torch.set_num_threads(1)
+    print(
+        write_figures(Path(sys.argv[1]) if len(sys.argv) > 1 else SHIPPED_MATT_DIFF, Path("outputs/figures"))
+    )
