@@ -7,6 +7,7 @@ feature most users reach through the repository), so it is found relative to thi
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Final
 
 SHIPPED_MATT_DIFF = Path(__file__).resolve().parents[1] / "pretrained" / "matt_diff_cpu"
 
@@ -25,7 +26,7 @@ def shipped_matt_diff() -> Path:
 # procedural plan no build uses, under the dynamics the model was trained with.
 FIGURES_MAP = "procedural:900001"
 FIGURES_SEEDS = (0, 1)
-FIGURES_PROTOCOL = "reference"
+FIGURES_PROTOCOL: Final = "reference"
 FIGURES_STEPS = 300
 FIGURE_KEYS = ("collision_freeze", "collision_terminated", "targets_ever_detected", "explored_fraction")
 
