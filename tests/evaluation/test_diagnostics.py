@@ -1,0 +1,70 @@
+"""lerobot-matt diagnose's building blocks: the recorded episode is rebuilt exactly from its provenance
+(the expert replayed closed loop retraces itself with zero action error), and the wall-distance bins."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import datasets
+import numpy as np
+import pytest
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.constants import OBS_STATE
+
+from lerobot_matt.cli.val_loss import train_losses
+from lerobot_matt.dataset_builders.builder import build_dataset
+from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.evaluation.diagnostics import (
+    StepRows,
+    episode_arrays,
+    episode_provenance,
+    replay_episode,
+)
+from lerobot_matt.evaluation.methods import ExpertMethod
+
+
+def test_expert_retraces_its_own_recorded_episode(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # LeRobotDataset converts to Arrow files in the datasets cache: keep them under tmp_path.
+    monkeypatch.setattr(datasets.config, "HF_DATASETS_CACHE", tmp_path / "hf_datasets_cache")
+    root = tmp_path / "ds"
+    config = BuildConfig(
+        repo_id="t/diag",
+        root=root,
+        maps=("procedural-roomy:3",),
+        experts=("frontier",),
+        episodes=1,
+        max_steps=25,
+        seed=4,
+        env_kwargs={"preset": "reference", "collision_mode": "block"},
+    )
+    build_dataset(config, progress=False)
+    provenance = episode_provenance(root)
+    dataset = LeRobotDataset("t/diag", root=root)
+    path = episode_arrays(dataset, 0)[OBS_STATE]
+    rows = StepRows()
+    result = replay_episode(ExpertMethod("frontier"), provenance[0], path, rows, max_steps=25)
+    assert result.steps == 25 and result.blocked_steps == 0
+    assert result.mean_path_gap_px < 1e-3  # the rebuilt env reproduces the recorded states
+    assert max(rows.error) == 0.0  # the expert's action is its own label
+    assert len(rows.wall_dist) == 25 and min(rows.wall_dist) > 0
+
+
+def test_bins_cover_every_frame() -> None:
+    rows = StepRows()
+    for wall, err in [(1.0, 0.5), (5.0, 0.1), (5.5, 0.3), (30.0, 0.2)]:
+        rows.add(wall, np.array([err, 0.0]), np.zeros(2))
+    binned = {r["bin_px"]: r for r in rows.binned()}
+    assert binned["[0, 4)"]["frames"] == 1 and binned["[4, 8)"]["frames"] == 2
+    assert abs(binned["[4, 8)"]["mean_error"] - 0.2) < 1e-12
+    assert binned["[8, 12)"]["mean_error"] is None
+    assert binned["all"]["frames"] == sum(r["frames"] for r in rows.binned()[:-1]) == 4
+
+
+def test_train_losses_count_log_lines(tmp_path: Path) -> None:
+    log = tmp_path / "train.log"
+    lines = [
+        f"INFO 2026 ot_train.py:641 step:{s} smpl:1K ep:1 epch:0.1 loss:{loss} grdn:1 lr:1e-4"
+        for s, loss in (("100", 0.5), ("200", 0.4), ("1K", 0.3))
+    ]
+    log.write_text("Training: 10%\r" + "\n".join(lines) + "\n")
+    assert train_losses(log, log_freq=100) == [(100, 0.5), (200, 0.4), (300, 0.3)]
