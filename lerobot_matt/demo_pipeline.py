@@ -90,6 +90,28 @@ def _run(stage: str, cmd: list[str]) -> None:
     print(f"=== {stage}: done in {time.perf_counter() - t0:.0f} s", flush=True)
 
 
+def _lerobot_eval(cfg: DemoConfig, stage: str, policy: Path, out: Path) -> None:
+    """``lerobot-eval`` of ``policy`` on the held-out plan into ``out`` (skipped when it is there)."""
+    if (out / "eval_info.json").exists():
+        return
+    shutil.rmtree(out, ignore_errors=True)
+    _run(
+        stage,
+        [
+            _bin("lerobot-eval"),
+            f"--policy.path={policy}",
+            "--env.type=matt_tracking",
+            f'--env.env_kwargs={{"map": "{HELD_OUT_MAP}"}}',
+            f"--env.episode_length={cfg.eval_steps}",
+            f"--eval.n_episodes={cfg.eval_episodes}",
+            f"--eval.batch_size={cfg.eval_episodes}",
+            "--policy.device=cpu",
+            f"--env.episode_metrics_path={out / 'episode_metrics.jsonl'}",
+            f"--output_dir={out}",
+        ],
+    )
+
+
 def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> PipelineOutputs:
     """Run stages 2-5 (stage 1 is ``run_demo``) and return where their outputs are."""
     out = cfg.out.resolve()
@@ -141,23 +163,7 @@ def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> PipelineOutputs:
                 f"--output_dir={train}",
             ],
         )
-    if not (lerobot_eval / "eval_info.json").exists():
-        shutil.rmtree(lerobot_eval, ignore_errors=True)
-        _run(
-            "evaluate with lerobot-eval",
-            [
-                _bin("lerobot-eval"),
-                f"--policy.path={checkpoint}",
-                "--env.type=matt_tracking",
-                f'--env.env_kwargs={{"map": "{HELD_OUT_MAP}"}}',
-                f"--env.episode_length={cfg.eval_steps}",
-                f"--eval.n_episodes={cfg.eval_episodes}",
-                f"--eval.batch_size={cfg.eval_episodes}",
-                "--policy.device=cpu",
-                f"--env.episode_metrics_path={lerobot_eval / 'episode_metrics.jsonl'}",
-                f"--output_dir={lerobot_eval}",
-            ],
-        )
+    _lerobot_eval(cfg, "evaluate with lerobot-eval", checkpoint, lerobot_eval)
     # The model this repository ships, evaluated next to the one the demo trains (a trained agent within
     # the demo's time).
     shipped = SHIPPED_MATT_DIFF if (SHIPPED_MATT_DIFF / "config.json").is_file() else None
@@ -165,23 +171,12 @@ def run_pipeline(cfg: DemoConfig, fresh: bool = False) -> PipelineOutputs:
     if shipped is not None:
         shipped_eval = cfg.out / "lerobot_eval_shipped"
         lerobot_evals.append(shipped_eval / "eval_info.json")
-        if not (shipped_eval / "eval_info.json").exists():
-            shutil.rmtree(shipped_eval, ignore_errors=True)
-            _run(
-                "evaluate the shipped model pretrained/matt_diff_cpu with lerobot-eval",
-                [
-                    _bin("lerobot-eval"),
-                    f"--policy.path={shipped}",
-                    "--env.type=matt_tracking",
-                    f'--env.env_kwargs={{"map": "{HELD_OUT_MAP}"}}',
-                    f"--env.episode_length={cfg.eval_steps}",
-                    f"--eval.n_episodes={cfg.eval_episodes}",
-                    f"--eval.batch_size={cfg.eval_episodes}",
-                    "--policy.device=cpu",
-                    f"--env.episode_metrics_path={shipped_eval / 'episode_metrics.jsonl'}",
-                    f"--output_dir={shipped_eval}",
-                ],
-            )
+        _lerobot_eval(
+            cfg,
+            "evaluate the shipped model pretrained/matt_diff_cpu with lerobot-eval",
+            shipped,
+            shipped_eval,
+        )
     methods = f"matt_diff={checkpoint},matt_diff_safe={checkpoint}"
     if shipped is not None:
         methods += f",matt_diff@shipped={shipped},matt_diff_safe@shipped={shipped}"
