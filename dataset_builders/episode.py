@@ -80,13 +80,22 @@ def with_stats(record: EpisodeRecord, features: dict[str, dict[str, Any]]) -> Ep
 
 def ego_map_stats(codes: np.ndarray) -> dict[str, np.ndarray]:
     """Exact per-channel statistics of uint8 ego-map codes (T, C, H, W), in decoded units (codes / 255)."""
-    n_frames, n_channels = codes.shape[:2]
+    return ego_map_stats_from_histogram(ego_code_histogram(codes), codes.shape[0])
+
+
+def ego_code_histogram(codes: np.ndarray) -> np.ndarray:
+    """(C, 256) counts of each code per channel of ego maps (T, C, H, W); histograms of parts add up."""
+    return np.stack(
+        [np.bincount(codes[:, c].reshape(-1), minlength=EGO_LEVELS + 1) for c in range(codes.shape[1])]
+    )
+
+
+def ego_map_stats_from_histogram(hist: np.ndarray, n_frames: int) -> dict[str, np.ndarray]:
+    """The statistics of :func:`ego_map_stats` from a (C, 256) code histogram over ``n_frames`` frames."""
+    n_channels = hist.shape[0]
     levels = decode_ego_map_np(np.arange(EGO_LEVELS + 1)).astype(
         np.float64
     )  # the float32 values the policy sees
-    hist = np.stack(
-        [np.bincount(codes[:, c].reshape(-1), minlength=EGO_LEVELS + 1) for c in range(n_channels)]
-    )
     total = hist.sum(axis=1, keepdims=True).astype(np.float64)
     mean = (hist * levels).sum(axis=1) / total[:, 0]
     var = (hist * (levels[None, :] - mean[:, None]) ** 2).sum(axis=1) / total[:, 0]

@@ -16,11 +16,16 @@ from collections.abc import Sequence
 # (module, kind): kind "top" registers on the root parser, "perf" under `lerobot-matt perf`.
 _SUBCOMMANDS: tuple[tuple[str, str], ...] = (
     ("lerobot_matt.cli.build_dataset", "top"),
+    ("lerobot_matt.cli.merge_datasets", "top"),
+    ("lerobot_matt.cli.merge_results", "top"),
     ("lerobot_matt.cli.evaluate", "top"),
     ("lerobot_matt.cli.train_dqn", "top"),
     ("lerobot_matt.cli.diagnose", "top"),
     ("lerobot_matt.cli.val_loss", "top"),
     ("lerobot_matt.cli.floorplans", "top"),
+    ("lerobot_matt.cli.edit_dataset", "top"),
+    ("lerobot_matt.cli.view", "top"),
+    ("lerobot_matt.cli.info", "top"),
     ("lerobot_matt.cli.perf_env", "perf"),
     ("lerobot_matt.cli.perf_experts", "perf"),
     ("lerobot_matt.cli.perf_build", "perf"),
