@@ -14,7 +14,7 @@ from typing import Any
 def build_totals(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
     """Totals over episode provenance rows (rows of older builds without a field count as 0)."""
     fallbacks: Counter[str] = Counter()
-    decisions = noisy = near_wall = repaired = dropped = blocked = 0
+    decisions = noisy = near_wall = repaired = dropped = blocked = dagger = policy_steps = 0
     for row in rows:
         fallbacks.update(row.get("expert_fallbacks", {}))
         decisions += int(row.get("expert_decisions", 0))
@@ -24,6 +24,9 @@ def build_totals(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
         repaired += int(row.get("stop_labels_repaired", 0))
         dropped += int(row.get("stop_frames_dropped", 0))
         blocked += int(row.get("collisions", 0))
+        if "dagger" in row:
+            dagger += 1
+            policy_steps += int(row["dagger"].get("policy_steps", 0))
     return {
         "expert_decisions": decisions,
         "expert_fallbacks": dict(sorted(fallbacks.items())),
@@ -32,6 +35,8 @@ def build_totals(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
         "stop_labels_repaired": repaired,
         "stop_frames_dropped": dropped,
         "blocked_steps": blocked,
+        "dagger_episodes": dagger,
+        "policy_steps": policy_steps,
     }
 
 
@@ -46,4 +51,11 @@ def format_totals(totals: dict[str, Any]) -> list[str]:
         f"recovery data: {totals['noisy_episodes']} noisy episodes, {totals['near_wall_starts']} near-wall "
         f"starts, {totals['blocked_steps']} blocked steps; stop labels repaired "
         f"{totals['stop_labels_repaired']}, trailing stop frames dropped {totals['stop_frames_dropped']}",
-    ]
+    ] + (
+        [
+            f"dagger data: {totals['dagger_episodes']} policy-driven episodes, {totals['policy_steps']} "
+            "steps executed by the policy (labels from the experts)"
+        ]
+        if totals.get("dagger_episodes")
+        else []
+    )

@@ -12,6 +12,7 @@ from lerobot.datasets.utils import create_lerobot_dataset_card
 
 from lerobot_matt.dataset_builders.build_totals import format_totals
 from lerobot_matt.dataset_builders.features import EXPERT_TASKS
+from lerobot_matt.dataset_builders.shard_card import shard_card_lines
 
 CARD_TAGS = ["matt-diff", "active-target-tracking", "expert-demonstrations", "lerobot_policy_matt_diff"]
 LICENSE = "apache-2.0"
@@ -39,6 +40,16 @@ def card_description(build_meta: dict[str, Any]) -> str:
             "- **Recovery settings** (`build_config.perturbation`; DART: executed = label + noise, the label "
             "is the expert's clean action): "
             + ", ".join(f"{k} {v}" for k, v in build_meta["build_config"].get("perturbation", {}).items()),
+            *(
+                [
+                    f"- **DAgger** (`build_config.dagger`): the policy `{dagger['policy']}` drove, with the "
+                    f"expert's action executed with probability {dagger['expert_mix']}; every label is the "
+                    "expert's action for the state reached"
+                ]
+                if (dagger := build_meta["build_config"].get("dagger") or {}).get("policy")
+                else []
+            ),
+            *shard_card_lines(build_meta),
             "- **Ego map:** `observation.ego_map` is stored as uint8 codes; the env's float32 values are "
             "`codes / 255` (`lerobot_matt.dataset_builders.features.decode_ego_map`).",
             "",

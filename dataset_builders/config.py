@@ -8,8 +8,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lerobot_matt.dataset_builders.dagger import DaggerConfig
 from lerobot_matt.dataset_builders.features import EXPERT_TASKS
 from lerobot_matt.dataset_builders.perturbation import PerturbationConfig
+from lerobot_matt.dataset_builders.shard import Shard
 from lerobot_matt.envs.world.map_spec import parse_map_spec
 
 PROCEDURAL = "procedural"
@@ -40,6 +42,9 @@ class BuildConfig:
             by tests and benchmarks of the writer alone).
         env_kwargs: extra keyword arguments for ``gymnasium.make`` (JSON-serialisable).
         perturbation: recovery data (DART action noise, near-wall starts); off by default.
+        dagger: a trained policy drives and the experts label the states it visits; off by default.
+        shard: ``"I/N"`` to build only shard I (0-based) of N of the episode plan
+            (``dataset_builders.shard``); None builds every episode. Part of the recipe.
     """
 
     repo_id: str
@@ -55,8 +60,20 @@ class BuildConfig:
     source: str = "env"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
+    dagger: DaggerConfig = field(default_factory=DaggerConfig)
+    shard: str | None = None
 
     def __post_init__(self) -> None:
+        if isinstance(self.dagger, dict):
+            object.__setattr__(self, "dagger", DaggerConfig(**self.dagger))
+        if not isinstance(self.dagger, DaggerConfig):
+            raise ValueError(f"BuildConfig.dagger must be a DaggerConfig, got {self.dagger!r}")
+        if self.dagger.active and self.env_kwargs.get("collision_mode") != "block":
+            # The policy will touch walls; a freeze or termination would end the states worth labelling.
+            raise ValueError(
+                "BuildConfig.dagger needs env_kwargs collision_mode='block', got "
+                f"{self.env_kwargs.get('collision_mode')!r}"
+            )
         if isinstance(self.perturbation, dict):
             object.__setattr__(self, "perturbation", PerturbationConfig(**self.perturbation))
         if not isinstance(self.perturbation, PerturbationConfig):
@@ -95,6 +112,18 @@ class BuildConfig:
             raise ValueError(f"BuildConfig.seed must be a non-negative integer, got {self.seed!r}")
         if self.source not in SOURCES:
             raise ValueError(f"BuildConfig.source must be one of {SOURCES}, got {self.source!r}")
+        if self.shard is not None:
+            try:
+                shard = Shard.parse(self.shard)
+            except ValueError as exc:
+                raise ValueError(f"BuildConfig.shard: {exc}") from None
+            if shard.count > self.episodes:
+                # An empty shard would be a dataset without episodes, which LeRobot cannot load.
+                raise ValueError(
+                    f"BuildConfig.shard {self.shard!r}: {shard.count} shards need at least {shard.count} "
+                    f"episodes, got episodes={self.episodes}"
+                )
+            object.__setattr__(self, "shard", str(shard))
         try:
             json.dumps(self.env_kwargs, sort_keys=True)
         except TypeError as exc:
@@ -119,6 +148,8 @@ class BuildConfig:
         data = self.to_dict()
         for name in _NON_RECIPE_FIELDS:
             data.pop(name)
+        if not self.dagger.active:
+            data.pop("dagger")  # builds from before DAgger existed resume with the same recipe
         # Map files are identified by their resolved path; the content hash is in the provenance.
         data["maps"] = [m if parse_map_spec(m).path is None else str(Path(m).resolve()) for m in self.maps]
         return data

@@ -54,6 +54,7 @@ class RolloutSource:
         self._make_expert = make_expert
         self._envs: dict[str, gym.Env] = {}
         self._experts: dict[str, Any] = {}
+        self._driver: Any = None
 
     def _env(self, map_spec: str) -> gym.Env:
         if map_spec not in self._envs:
@@ -64,6 +65,13 @@ class RolloutSource:
         if name not in self._experts:
             self._experts[name] = self._make_expert(name)
         return self._experts[name]
+
+    def _policy_driver(self) -> Any:
+        if self._driver is None:
+            from lerobot_matt.dataset_builders.dagger import PolicyDriver  # torch: only for DAgger builds
+
+            self._driver = PolicyDriver(self.config.dagger)
+        return self._driver
 
     def generate(self, spec: EpisodeSpec) -> EpisodeRecord:
         from lerobot_matt.dataset_builders.experts.view import ExpertView
@@ -92,6 +100,9 @@ class RolloutSource:
                 obs, _ = env.reset(seed=spec.episode_seed, options=options)
         expert = self._expert(spec.expert)
         expert.reset(u.occupancy, u.params, np.random.default_rng(spec.episode_seed))
+        driver = self._policy_driver() if self.config.dagger.active else None
+        if driver is not None:
+            driver.reset(spec.episode_seed)
         cols: dict[str, list[np.ndarray]] = {
             k: [] for k in ("state", "targets", "mask", "ego", "action", "r")
         }
@@ -99,10 +110,11 @@ class RolloutSource:
         done = False
         collisions = 0
         for t in range(spec.max_steps):
-            # DART: the label is the expert's clean action for the state reached; the env executes a
-            # perturbed one.
+            # DART / DAgger: the label is the expert's clean action for the state reached; the env
+            # executes a perturbed one, or the policy's.
             action = np.asarray(expert.act(ExpertView.from_world_state(u.world_state)), dtype=np.float32)
-            executed = np.clip(action + perturb.noise[t], -1.0, 1.0).astype(np.float32)
+            driven = action if driver is None else driver.act(obs, env, action)
+            executed = np.clip(driven + perturb.noise[t], -1.0, 1.0).astype(np.float32)
             cols["state"].append(obs["agent_pos"])
             cols["targets"].append(obs["targets"])
             cols["mask"].append(obs["target_mask"])
@@ -148,6 +160,7 @@ class RolloutSource:
             "collisions": collisions,
             "expert_mode_counts": dict(getattr(expert, "mode_counts", {})),
             "perturbation": perturb.provenance() | {"start_xy_th": start},
+            **({"dagger": driver.provenance()} if driver is not None else {}),
             "expert_fallbacks": dict(getattr(expert, "fallback_counts", {})),
             "expert_decisions": int(getattr(expert, "n_decisions", 0)),
             "stop_labels_repaired": repaired,

@@ -11,11 +11,21 @@ from typing import Any
 
 from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
 from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.dataset_builders.dagger import DaggerConfig
 from lerobot_matt.dataset_builders.perturbation import PerturbationConfig
 
 
 def _experts(value: str) -> tuple[str, ...]:
     return tuple(part.strip() for part in value.split(",") if part.strip())
+
+
+def _shard(value: str) -> str:
+    from lerobot_matt.dataset_builders.shard import Shard
+
+    try:
+        return str(Shard.parse(value))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def register(subparsers: Any) -> None:
@@ -47,6 +57,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--seed", type=int, default=0, help="root seed of the episode plan (default 0)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted build in --root")
+    p.add_argument(
+        "--shard",
+        type=_shard,
+        default=None,
+        metavar="I/N",
+        help="build only shard I (0-based) of N of the episode plan, same seeds as the full build; "
+        "merge the N shards with `lerobot-matt merge-datasets` (docs/scaling.md)",
+    )
     p.add_argument("--push-to-hub", action="store_true", help="push the finished dataset to the Hub")
     p.add_argument("--private", action="store_true", help="with --push-to-hub: create a private repository")
     p.add_argument("--checkpoint-every", type=int, default=20, help="episodes between commits (default 20)")
@@ -59,6 +77,20 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _perturbation_arguments(p)
+    dagger = p.add_argument_group(
+        "DAgger data (a trained policy drives, the experts label every state it visits; docs/policy.md)"
+    )
+    dagger.add_argument(
+        "--dagger-policy",
+        default=None,
+        help="pretrained_model folder of the matt_diff / matt_bc policy that drives",
+    )
+    dagger.add_argument(
+        "--dagger-expert-mix",
+        type=float,
+        default=0.0,
+        help="probability per step that the expert's action is executed instead (DAgger beta; default 0)",
+    )
     p.set_defaults(func=run)
 
 
@@ -115,6 +147,8 @@ def run(args: argparse.Namespace) -> int:
             source=args.source,
             env_kwargs=args.env_kwargs,
             perturbation=perturbation_from_args(args),
+            dagger=DaggerConfig(policy=args.dagger_policy, expert_mix=args.dagger_expert_mix),
+            shard=args.shard,
         )
     except ValueError as exc:
         print(f"lerobot-matt build-dataset: error: {exc}", file=sys.stderr)

@@ -1,0 +1,100 @@
+"""DAgger builds: the shipped policy drives, every label is the expert's action at the reached state."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from lerobot_matt._registration import GYM_ID
+from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.dataset_builders.dagger import DaggerConfig, PolicyDriver, model_digest
+from lerobot_matt.dataset_builders.experts import make_expert
+from lerobot_matt.dataset_builders.experts.view import ExpertView
+from lerobot_matt.dataset_builders.provenance import EPISODES_META, read_jsonl
+
+from .conftest import assert_same_frames, load
+
+SHIPPED = Path(__file__).resolve().parents[2] / "pretrained" / "matt_diff_cpu"
+BLOCK = {"preset": "reference", "collision_mode": "block"}
+STEPS = 20
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"policy": str(SHIPPED), "expert_mix": 1.0}, "expert_mix"),
+        ({"policy": str(SHIPPED), "expert_mix": -0.1}, "expert_mix"),
+        ({"expert_mix": 0.5}, "needs DaggerConfig.policy"),
+        ({"policy": "/nonexistent/checkpoint"}, "DaggerConfig.policy"),
+        ({"policy": ""}, "DaggerConfig.policy"),
+    ],
+)
+def test_bad_settings_name_the_field(kwargs: dict[str, object], field: str) -> None:
+    with pytest.raises(ValueError, match=field):
+        DaggerConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_dagger_needs_block_collisions(make_config: Callable[..., BuildConfig]) -> None:
+    with pytest.raises(ValueError, match="dagger needs env_kwargs collision_mode='block'"):
+        make_config(source="env", dagger=DaggerConfig(policy=str(SHIPPED)))
+
+
+def test_policy_drives_and_the_expert_labels(make_config: Callable[..., BuildConfig]) -> None:
+    from lerobot_matt.dataset_builders.builder import build_dataset
+
+    dagger = DaggerConfig(policy=str(SHIPPED), expert_mix=0.3)
+    config = make_config(
+        "dagger",
+        source="env",
+        episodes=2,
+        max_steps=STEPS,
+        experts=("frontier",),
+        env_kwargs=BLOCK,
+        dagger=dagger,
+    )
+    build_dataset(config, progress=False)
+    ds = load(config.root)
+    rows = read_jsonl(config.root / EPISODES_META)
+    assert all(r["dagger"]["policy_sha256"] == model_digest(SHIPPED) for r in rows)
+    # Replay episode 0 with its own driver: the stored states are those the mixed driver reached, and
+    # each stored action is what the expert says there.
+    row = rows[0]
+    env = gym.make(GYM_ID, **{k: v for k, v in row["env_kwargs"].items() if k != "reset_options"})
+    obs, _ = env.reset(seed=row["episode_seed"], options=row["env_kwargs"].get("reset_options"))
+    u = env.unwrapped
+    expert = make_expert(row["expert"])
+    expert.reset(u.occupancy, u.params, np.random.default_rng(row["episode_seed"]))
+    driver = PolicyDriver(dagger)
+    driver.reset(row["episode_seed"])
+    differs = 0
+    for t in range(row["length"]):
+        frame = ds[t]
+        np.testing.assert_array_equal(frame[OBS_STATE].numpy(), obs["agent_pos"])
+        label = np.asarray(expert.act(ExpertView.from_world_state(u.world_state)), dtype=np.float32)
+        np.testing.assert_array_equal(frame[ACTION].numpy(), label)
+        executed = driver.act(obs, env, label)
+        differs += int(not np.array_equal(executed, label))
+        obs, *_ = env.step(executed)
+    assert driver.policy_steps == row["dagger"]["policy_steps"]
+    # expert_mix 0.3: most steps are the policy's, and its actions are not the expert's.
+    assert STEPS // 2 <= row["dagger"]["policy_steps"] < STEPS
+    assert differs == row["dagger"]["policy_steps"]
+    assert BuildConfig.from_dict(config.to_dict()).dagger == dagger
+    card = (config.root / "README.md").read_text(encoding="utf-8")
+    assert "**DAgger**" in card and "probability 0.3" in card
+
+
+def test_dagger_build_is_deterministic(make_config: Callable[..., BuildConfig]) -> None:
+    from lerobot_matt.dataset_builders.builder import build_dataset
+
+    dagger = DaggerConfig(policy=str(SHIPPED), expert_mix=0.5)
+    kwargs = {"source": "env", "episodes": 1, "max_steps": 12, "env_kwargs": BLOCK, "dagger": dagger}
+    a, b = make_config("a", **kwargs), make_config("b", **kwargs)
+    build_dataset(a, progress=False)
+    build_dataset(b, progress=False)
+    assert_same_frames(a.root, b.root)
