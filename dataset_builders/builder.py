@@ -31,6 +31,7 @@ from lerobot_matt.dataset_builders.features import dataset_features
 from lerobot_matt.dataset_builders.journal import journal_path, journaled_indices, read_journal, write_journal
 from lerobot_matt.dataset_builders.plan import EpisodeSpec, make_plan
 from lerobot_matt.dataset_builders.provenance import build_metadata
+from lerobot_matt.dataset_builders.shard import plan_indices
 from lerobot_matt.dataset_builders.store import STATE_DIR, DatasetStore, journal_dir, read_build_meta
 
 DEFAULT_SLOTS = 6
@@ -151,13 +152,18 @@ def open_store(config: BuildConfig) -> DatasetStore:
     """Create the dataset folder, or roll an interrupted one back to its last commit (``resume``)."""
     features = dataset_features(n_slots(config))
     meta = build_metadata(config, _dataset_env_params(config))
+    first = plan_indices(config.episodes, config.shard).start
     if config.resume and config.root.exists():
         if not (config.root / STATE_DIR).exists() and _is_empty_lerobot_folder(config.root):
             # Killed between LeRobot's create() and our first commit: nothing was written yet.
             shutil.rmtree(config.root)
         else:
-            return DatasetStore.reopen(config.root, config.repo_id, features, meta, config.checkpoint_every)
-    return DatasetStore.create(config.root, config.repo_id, features, meta, config.checkpoint_every)
+            return DatasetStore.reopen(
+                config.root, config.repo_id, features, meta, config.checkpoint_every, first_index=first
+            )
+    return DatasetStore.create(
+        config.root, config.repo_id, features, meta, config.checkpoint_every, first_index=first
+    )
 
 
 def _is_empty_lerobot_folder(root: Path) -> bool:
@@ -205,7 +211,8 @@ def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
     start = store.n_episodes
     todo = plan[start:]
     new_frames = 0
-    journaled = {i for i in journaled_indices(store.journal_dir) if i >= start}
+    # Plan indices, not positions: a shard's episodes start at its first plan index.
+    journaled = {spec.index for spec in todo} & journaled_indices(store.journal_dir)
     # Fork the workers before tqdm starts its monitor thread: fewer threads in the parent at fork time.
     pool: Pool | None = _context().Pool(config.workers, _init_worker, (config,)) if todo else None
     bar = tqdm(total=len(plan), initial=start, unit="ep", desc="build-dataset", disable=not progress)

@@ -13,6 +13,7 @@ import numpy as np
 
 from lerobot_matt.dataset_builders.config import PROCEDURAL, BuildConfig
 from lerobot_matt.dataset_builders.features import EXPERT_TASKS
+from lerobot_matt.dataset_builders.shard import plan_indices
 
 _EPISODE_STREAM = 0
 _MAP_STREAM = 1
@@ -51,10 +52,14 @@ def _derive(seed: int, index: int, stream: int) -> int:
 
 
 def make_plan(config: BuildConfig) -> list[EpisodeSpec]:
-    """Episode ``i`` uses expert ``i mod E`` and map ``(i div E) mod M`` (balanced, deterministic)."""
+    """Episode ``i`` uses expert ``i mod E`` and map ``(i div E) mod M`` (balanced, deterministic).
+
+    With ``config.shard`` only that shard's indices are planned; each keeps its plan index ``i``, hence
+    the same expert, map and seeds as in the unsharded build.
+    """
     n_experts = len(config.experts)
     plan = []
-    for i in range(config.episodes):
+    for i in plan_indices(config.episodes, config.shard):
         expert = config.experts[i % n_experts]
         map_spec = config.maps[(i // n_experts) % len(config.maps)]
         plan.append(

@@ -86,6 +86,8 @@ def rebuild_command(config: BuildConfig) -> str:
         f"--max-steps {config.max_steps}",
         f"--seed {config.seed}",
     ]
+    if config.shard is not None:
+        parts.append(f"--shard {config.shard}")
     if config.source != "env":
         parts.append(f"--source {config.source}")
     if config.env_kwargs:

@@ -131,6 +131,7 @@ class DatasetStore:
         episodes: list[dict[str, Any]],
         checkpoint_every: int,
         dataset: LeRobotDataset | None,
+        first_index: int = 0,
     ) -> None:
         self.root = root
         self.repo_id = repo_id
@@ -140,6 +141,8 @@ class DatasetStore:
         self.checkpoint_every = checkpoint_every
         self._dataset = dataset
         self._uncommitted = 0
+        # Plan index of the folder's first episode: 0, or the first index of a --shard build.
+        self.first_index = first_index
 
     # ── opening ────────────────────────────────────────────────────────────────────────────────
     @classmethod
@@ -150,6 +153,7 @@ class DatasetStore:
         features: dict[str, dict[str, Any]],
         build_meta: dict[str, Any],
         checkpoint_every: int,
+        first_index: int = 0,
     ) -> DatasetStore:
         if root.exists() and any(root.iterdir()):
             raise BuildStateError(
@@ -167,7 +171,7 @@ class DatasetStore:
             use_videos=False,
             video_backend=VIDEO_BACKEND,
         )
-        store = cls(root, repo_id, features, build_meta, [], checkpoint_every, dataset)
+        store = cls(root, repo_id, features, build_meta, [], checkpoint_every, dataset, first_index)
         store._commit(dataset_finalized=False)
         return store
 
@@ -179,6 +183,7 @@ class DatasetStore:
         features: dict[str, dict[str, Any]],
         build_meta: dict[str, Any],
         checkpoint_every: int,
+        first_index: int = 0,
     ) -> DatasetStore:
         """Roll ``root`` back to its last commit and get ready to append the next episode."""
         state = cls._read_state(root)
@@ -204,7 +209,7 @@ class DatasetStore:
             )
         checkpoint = root / STATE_DIR / _CHECKPOINT
         cls._rollback(root, state, checkpoint)
-        prune_journal(journal_dir(root), below=state["committed_episodes"], temporaries=True)
+        prune_journal(journal_dir(root), below=first_index + state["committed_episodes"], temporaries=True)
         episodes = read_jsonl(root / EPISODES_META)[: state["committed_episodes"]]
         if state["committed_episodes"] == 0:
             for sub in ("data", "meta", "images"):
@@ -226,7 +231,7 @@ class DatasetStore:
         else:
             dataset = None  # opened lazily with LeRobotDataset.resume
         logger.info("resuming %s after %d committed episodes", root, state["committed_episodes"])
-        return cls(root, repo_id, features, build_meta, episodes, checkpoint_every, dataset)
+        return cls(root, repo_id, features, build_meta, episodes, checkpoint_every, dataset, first_index)
 
     @staticmethod
     def _read_state(root: Path) -> dict[str, Any] | None:
@@ -284,10 +289,9 @@ class DatasetStore:
 
     def write(self, record: EpisodeRecord) -> None:
         """Append one finished episode (it must be the next one of the plan)."""
-        if record.spec.index != self.n_episodes:
-            raise RuntimeError(
-                f"episode {record.spec.index} written out of order (expected {self.n_episodes})"
-            )
+        expected = self.first_index + self.n_episodes
+        if record.spec.index != expected:
+            raise RuntimeError(f"episode {record.spec.index} written out of order (expected {expected})")
         with _sigint_deferred():
             dataset = self._writer()
             for t in range(record.length):
@@ -295,7 +299,7 @@ class DatasetStore:
             fast_save_episode(dataset, record.stats)
             self.episodes.append(
                 {
-                    "episode_index": record.spec.index,
+                    "episode_index": self.n_episodes,  # LeRobot's index; the plan index is "index"
                     "length": record.length,
                     **record.spec.to_dict(),
                     **record.provenance,
@@ -366,7 +370,7 @@ class DatasetStore:
         os.replace(new, old)
         _fsync_dir(base)
         self._uncommitted = 0
-        prune_journal(self.journal_dir, below=self.n_episodes)
+        prune_journal(self.journal_dir, below=self.first_index + self.n_episodes)
 
     def close_on_interrupt(self) -> None:
         """Ctrl-C: keep every episode whose ``save_episode`` returned."""

@@ -1,0 +1,117 @@
+"""Multi-process training: ``accelerate launch`` with 2 CPU processes runs ``lerobot-train`` on this plugin.
+
+Each of the two training processes reports at exit (through a ``sitecustomize`` on ``PYTHONPATH``)
+whether ``matt_diff`` was registered and the loader patch active in it; the checkpoint must be written
+once, record 2 processes, load, and select actions.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+import torch
+
+from .test_lerobot_integration import BIN, TINY_CLI  # the tiny policy of the e2e test
+
+PROBE = """
+import atexit, os, sys
+
+def _report():
+    if "lerobot-train" not in " ".join(sys.argv):
+        return
+    from lerobot.configs.policies import PreTrainedConfig
+    patch = sys.modules.get("lerobot_matt.dataset_builders.loader_patch")
+    print(
+        f"PROBE rank={os.environ.get('RANK')} known={'matt_diff' in PreTrainedConfig.get_known_choices()} "
+        f"patch={bool(patch and patch.is_active())}",
+        flush=True,
+    )
+
+atexit.register(_report)
+"""
+
+
+@pytest.mark.slow
+def test_accelerate_two_cpu_processes_train_save_once_and_load(tmp_path: Path) -> None:
+    pytest.importorskip("accelerate")
+    from lerobot_matt.dataset_builders.builder import build_dataset
+    from lerobot_matt.dataset_builders.config import BuildConfig
+    from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
+
+    root = tmp_path / "ds"
+    build_dataset(
+        BuildConfig(
+            repo_id="local/acc",
+            root=root,
+            maps=("procedural",),
+            experts=("frontier",),
+            episodes=2,
+            max_steps=24,
+        ),
+        progress=False,
+    )
+    (tmp_path / "probe").mkdir()
+    (tmp_path / "probe" / "sitecustomize.py").write_text(PROBE)
+    env = {
+        **os.environ,
+        "HF_HUB_OFFLINE": "1",
+        "OMP_NUM_THREADS": "1",
+        "PYTHONPATH": str(tmp_path / "probe"),
+        "HF_DATASETS_CACHE": str(tmp_path / "hf_cache"),
+    }
+    out = tmp_path / "train"
+    # On a machine without GPUs, --multi_gpu is accelerate's torchrun launcher; Accelerate then runs
+    # MULTI_CPU (gloo). `--cpu --num_processes 2` would start a single process (docs/scaling.md).
+    cmd = [
+        str(BIN / "accelerate"),
+        "launch",
+        "--multi_gpu",
+        "--num_processes=2",
+        "--num_machines=1",
+        "--mixed_precision=no",
+        "--dynamo_backend=no",
+        str(BIN / "lerobot-train"),
+        "--policy.type=matt_diff",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+        "--dataset.repo_id=local/acc",
+        f"--dataset.root={root}",
+        "--steps=3",
+        "--save_freq=3",
+        "--batch_size=2",
+        "--num_workers=0",
+        "--log_freq=1",
+        "--wandb.enable=false",
+        *TINY_CLI,
+        f"--output_dir={out}",
+    ]
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=400)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log[-6000:]
+
+    probes = sorted(re.findall(r"PROBE rank=(\d) known=(\w+) patch=(\w+)", log))
+    assert probes == [("0", "True", "True"), ("1", "True", "True")], log[-3000:]
+    assert "Effective batch size: 2 x 2 = 4" in log
+    assert log.count("Checkpoint policy after step 3") == 1  # only the main process saves
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["000003", "last"]
+    state = out / "checkpoints" / "000003" / "training_state" / "training_step.json"
+    assert json.loads(state.read_text())["step"] == 3
+
+    policy = MattDiffPolicy.from_pretrained(out / "checkpoints" / "last" / "pretrained_model")
+    policy.eval()
+    g = torch.Generator().manual_seed(0)
+    batch = {
+        "observation.state": torch.tensor([[100.0, 80.0, 0.3]]),
+        "observation.targets": torch.rand(1, 6, 5, generator=g) * 100,
+        "observation.target_mask": torch.ones(1, 6),
+        "observation.ego_map": torch.rand(1, 4, 128, 128, generator=g),
+    }
+    policy.reset()
+    with torch.no_grad():
+        action = policy.select_action(batch)
+    assert action.shape == (1, 2) and torch.isfinite(action).all()
