@@ -11,7 +11,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -28,9 +28,9 @@ from lerobot_matt.evaluation.methods import (
     register_method_kind,
     validate_spec,
 )
+from lerobot_matt.evaluation.report import write_report
 from lerobot_matt.evaluation.rollout import run_episode
-from lerobot_matt.evaluation.summary import MethodSummary, summarize_method
-from lerobot_matt.evaluation.writers import write_results
+from lerobot_matt.evaluation.summary import MethodSummary
 
 logger = logging.getLogger(__name__)
 
@@ -187,12 +187,11 @@ def evaluate(cfg: EvaluateConfig) -> EvaluationOutput:
             results = _run_serial(cfg, tasks, bar)
         else:
             results = _run_parallel(cfg, tasks, bar)
-    summaries = [summarize_method(s.label, [r for r in results if r.method == s.label]) for s in cfg.methods]
     meta: dict[str, Any] = {
         "map": cfg.map_spec,
         "protocol": cfg.protocol,
         "seeds": list(cfg.seeds),
-        "seeds_text": _seeds_text(cfg.seeds),
+        "seeds_text": seeds_text(cfg.seeds),
         "n_episodes": len(cfg.seeds),
         "max_steps": cfg.max_steps,
         "methods": [
@@ -202,28 +201,13 @@ def evaluate(cfg: EvaluateConfig) -> EvaluationOutput:
         "workers": workers,
         "wall_s": time.perf_counter() - start,
     }
-    files = write_results(cfg.out_dir, summaries, results, meta)
-    from lerobot_matt.evaluation.plots import plot_nll_over_time, plot_trajectories
-
-    plotted = sorted((r for r in results if r.episode == cfg.plot_episode), key=lambda r: _order(cfg, r))
-    files["nll_plot"] = plot_nll_over_time(plotted, cfg.out_dir / "nll_over_time.png")
-    env = make_eval_env(cfg.map_spec, cfg.protocol, cfg.max_steps)
-    try:
-        files["trajectory_plot"] = plot_trajectories(
-            plotted, cast(Any, env.unwrapped).occupancy, cfg.out_dir / "trajectories.png"
-        )
-    finally:
-        env.close()
+    summaries, files = write_report(cfg.out_dir, [s.label for s in cfg.methods], results, meta)
     return EvaluationOutput(
         summaries=summaries, episodes=results, files=files, wall_s=time.perf_counter() - start
     )
 
 
-def _order(cfg: EvaluateConfig, result: EpisodeResult) -> int:
-    return [s.label for s in cfg.methods].index(result.method)
-
-
-def _seeds_text(seeds: tuple[int, ...]) -> str:
+def seeds_text(seeds: tuple[int, ...]) -> str:
     arr = np.asarray(seeds)
     if arr.size > 1 and np.all(np.diff(arr) == 1):
         return f"{arr[0]}..{arr[-1]}"
