@@ -21,6 +21,7 @@ from typing import Any
 from lerobot_matt.dataset_builders import nested_stats_fix, pandas_array_fix
 from lerobot_matt.dataset_builders.edit_provenance import carry_provenance
 from lerobot_matt.dataset_builders.edited_stats import restore_stats
+from lerobot_matt.dataset_builders.episode_meta_locations import fix_episode_meta_locations
 from lerobot_matt.dataset_builders.provenance import BUILD_META
 
 # The dataset_tools functions lerobot-edit-dataset calls for the operations that write new data; the
@@ -77,6 +78,7 @@ def edit_dataset(argv: Sequence[str]) -> list[EditResult]:
             setattr(script, name, fn)
     command = "lerobot-matt edit-dataset " + shlex.join(argv)
     for res in written:
+        fix_episode_meta_locations(res.root)
         restore_stats(res.root)
         ours = [s for s in res.sources if (s / BUILD_META).is_file()]
         if ours and len(ours) != len(res.sources):

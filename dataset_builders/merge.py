@@ -36,6 +36,7 @@ from lerobot_matt.dataset_builders import pandas_array_fix
 from lerobot_matt.dataset_builders.build_totals import build_totals
 from lerobot_matt.dataset_builders.card import write_card
 from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.dataset_builders.episode_meta_locations import fix_episode_meta_locations
 from lerobot_matt.dataset_builders.norm_stats import fix_stats
 from lerobot_matt.dataset_builders.provenance import (
     BUILD_META,
@@ -227,6 +228,7 @@ def merge_shards(roots: Sequence[Path], repo_id: str, out: Path) -> MergeSummary
             roots=[i.root for i in infos],
             aggr_root=out,
         )
+        fix_episode_meta_locations(out)
         recompute_dataset_stats(out)
         meta = merged_metadata(infos, rows, repo_id, out)
         write_jsonl_atomic(out / EPISODES_META, rows)

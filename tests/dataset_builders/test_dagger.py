@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.dagger import DaggerConfig, PolicyDriver, model_digest
 from lerobot_matt.dataset_builders.experts import make_expert
 from lerobot_matt.dataset_builders.experts.view import ExpertView
-from lerobot_matt.dataset_builders.provenance import EPISODES_META, read_jsonl
+from lerobot_matt.dataset_builders.provenance import BUILD_META, EPISODES_META, read_jsonl
 
 from .conftest import assert_same_frames, load
 
@@ -85,6 +86,9 @@ def test_policy_drives_and_the_expert_labels(make_config: Callable[..., BuildCon
     assert STEPS // 2 <= row["dagger"]["policy_steps"] < STEPS
     assert differs == row["dagger"]["policy_steps"]
     assert BuildConfig.from_dict(config.to_dict()).dagger == dagger
+    totals = json.loads((config.root / BUILD_META).read_text(encoding="utf-8"))["totals"]
+    assert totals["dagger_episodes"] == 2
+    assert totals["policy_steps"] == sum(r["dagger"]["policy_steps"] for r in rows)
     card = (config.root / "README.md").read_text(encoding="utf-8")
     assert "**DAgger**" in card and "probability 0.3" in card
 
