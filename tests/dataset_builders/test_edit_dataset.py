@@ -1,6 +1,6 @@
 """LeRobot's lerobot-edit-dataset operations on one of our datasets (through ``lerobot-matt edit-dataset``):
 delete_episodes -> split -> merge -> recompute_stats, each result loaded by LeRobot, read bit-identically by
-the loader patch, with our statistics and provenance, and lerobot-train on the last one."""
+the loader patch, with our statistics and provenance, and lerobot-train for 2 steps on each."""
 
 import json
 import os
@@ -62,6 +62,21 @@ def _check(root: Path, episodes: int, source_rows: list[dict]) -> None:
     assert json.loads((root / BUILD_META).read_text())["episodes"] == episodes
 
 
+def _train_two_steps(root: Path, repo_id: str, out: Path) -> None:
+    """lerobot-train --policy.type=matt_diff for 2 steps; safe sampling reads its dynamics from the
+    carried meta/matt_build.json, so this also checks the provenance of the edited dataset."""
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": "1"}
+    cmd = [str(BIN / "lerobot-train"), "--policy.type=matt_diff", "--policy.device=cpu"]
+    cmd += ["--policy.push_to_hub=false", f"--dataset.repo_id={repo_id}", f"--dataset.root={root}"]
+    cmd += ["--steps=2", "--batch_size=2", "--num_workers=0", "--log_freq=1", "--wandb.enable=false"]
+    cmd += ["--policy.map_stem_channels=[8,8,8]", "--policy.map_embed_dim=16", "--policy.map_n_heads=2"]
+    cmd += ["--policy.map_n_layers=1", "--policy.target_embed_dim=16", "--policy.down_dims=[16,32]"]
+    cmd += [f"--output_dir={out}"]
+    proc = subprocess.run(cmd, cwd=out.parent, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert (out / "checkpoints/last/pretrained_model/model.safetensors").is_file()
+
+
 @pytest.mark.slow
 def test_delete_split_merge_recompute_then_train(built: Callable[..., BuildConfig], tmp_path: Path) -> None:
     pytest.importorskip("lerobot_matt.envs.tracking_env", reason="the tracking env is not in this checkout")
@@ -84,6 +99,7 @@ def test_delete_split_merge_recompute_then_train(built: Callable[..., BuildConfi
         ]
     )
     _check(deleted, 3, source_rows)
+    _train_two_steps(deleted, "t/del", tmp_path / "train_del")
     assert [r["episode_seed"] for r in read_jsonl(deleted / EPISODES_META)] == [
         source_rows[i]["episode_seed"] for i in (0, 2, 3)
     ]
@@ -106,6 +122,7 @@ def test_delete_split_merge_recompute_then_train(built: Callable[..., BuildConfi
     assert sorted(r.root.name for r in written) == ["train", "val"]
     _check(splits / "train", 2, source_rows)
     _check(splits / "val", 1, source_rows)
+    _train_two_steps(splits / "train", "t/train", tmp_path / "train_split")
 
     merged = tmp_path / "merged"
     edit_dataset(
@@ -127,6 +144,7 @@ def test_delete_split_merge_recompute_then_train(built: Callable[..., BuildConfi
         str(splits / "train"),
         str(splits / "val"),
     ]
+    _train_two_steps(merged, "t/merged", tmp_path / "train_merged")
 
     recomputed = tmp_path / "recomputed"
     edit_dataset(
@@ -145,15 +163,5 @@ def test_delete_split_merge_recompute_then_train(built: Callable[..., BuildConfi
     )
     _check(recomputed, 3, source_rows)
 
-    # The last dataset went through all four operations; matt_diff's safe sampling reads its dynamics
-    # from the carried meta/matt_build.json.
-    env = {**os.environ, "HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": "1"}
-    cmd = [str(BIN / "lerobot-train"), "--policy.type=matt_diff", "--policy.device=cpu"]
-    cmd += ["--policy.push_to_hub=false", "--dataset.repo_id=t/rs", f"--dataset.root={recomputed}"]
-    cmd += ["--steps=2", "--batch_size=2", "--num_workers=0", "--log_freq=1", "--wandb.enable=false"]
-    cmd += ["--policy.map_stem_channels=[8,8,8]", "--policy.map_embed_dim=16", "--policy.map_n_heads=2"]
-    cmd += ["--policy.map_n_layers=1", "--policy.target_embed_dim=16", "--policy.down_dims=[16,32]"]
-    cmd += [f"--output_dir={tmp_path / 'train'}"]
-    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    assert (tmp_path / "train/checkpoints/last/pretrained_model/model.safetensors").is_file()
+    # The last dataset went through all four operations.
+    _train_two_steps(recomputed, "t/rs", tmp_path / "train_rs")
