@@ -3,16 +3,19 @@ each episode. Written to ``meta/matt_build.json``, ``meta/matt_episodes.jsonl`` 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
 import platform
+import shlex
 import subprocess
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.dataset_builders.perturbation import PerturbationConfig
 from lerobot_matt.envs.world.map_spec import parse_map_spec
 
 BUILD_META = Path("meta") / "matt_build.json"
@@ -92,6 +95,16 @@ def rebuild_command(config: BuildConfig) -> str:
         parts.append(f"--source {config.source}")
     if config.env_kwargs:
         parts.append("--env-kwargs '" + json.dumps(config.env_kwargs, sort_keys=True) + "'")
+    # Every recovery field that differs from its default, spelled out (not --recovery, whose values may
+    # change between versions).
+    default = PerturbationConfig()
+    for f in dataclasses.fields(PerturbationConfig):
+        value = getattr(config.perturbation, f.name)
+        if value != getattr(default, f.name):
+            parts.append(f"--{f.name.replace('_', '-')} {value}")
+    if config.dagger.active:
+        parts.append(f"--dagger-policy {shlex.quote(str(config.dagger.policy))}")
+        parts.append(f"--dagger-expert-mix {config.dagger.expert_mix}")
     return " ".join(parts)
 
 

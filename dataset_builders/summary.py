@@ -48,6 +48,13 @@ def summary_lines(root: Path) -> list[str]:
         f"  action noise (DART): {_fmt(cfg.get('perturbation'), tuple(cfg.get('perturbation', {})))}"
     )
     lines.append(f"  noisy episodes: {sum(bool(r.get('perturbation', {}).get('noisy')) for r in rows)}")
+    dagger = cfg.get("dagger") or {}
+    if dagger.get("policy"):
+        steps = sum(int(r.get("dagger", {}).get("policy_steps", 0)) for r in rows)
+        lines.append(
+            f"  DAgger: policy {dagger['policy']} drove (expert_mix {dagger['expert_mix']}), "
+            f"{steps} policy steps, labels from the experts"
+        )
     env = build.get("env_params") or {}
     lines.append(
         f"  target noise: {_fmt(env.get('targets'), ('measurement_noise_std', 'sigma_low', 'sigma_high'))}"

@@ -126,6 +126,27 @@ def perturbation_from_args(args: argparse.Namespace) -> PerturbationConfig:
     return replace(base, **given)
 
 
+def config_from_args(args: argparse.Namespace) -> BuildConfig:
+    """The BuildConfig of parsed ``build-dataset`` arguments (ValueError names a bad field)."""
+    return BuildConfig(
+        repo_id=args.repo_id,
+        root=args.root,
+        maps=tuple(args.maps),
+        experts=args.experts,
+        episodes=args.episodes,
+        max_steps=args.max_steps,
+        workers=args.workers,
+        seed=args.seed,
+        resume=args.resume,
+        checkpoint_every=args.checkpoint_every,
+        source=args.source,
+        env_kwargs=args.env_kwargs,
+        perturbation=perturbation_from_args(args),
+        dagger=DaggerConfig(policy=args.dagger_policy, expert_mix=args.dagger_expert_mix),
+        shard=args.shard,
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     from lerobot_matt.dataset_builders.builder import BuildInterrupted, build_dataset
     from lerobot_matt.dataset_builders.hub import HubUnavailableError, push_dataset
@@ -133,23 +154,7 @@ def run(args: argparse.Namespace) -> int:
 
     logging.basicConfig(level=logging.WARNING)
     try:
-        config = BuildConfig(
-            repo_id=args.repo_id,
-            root=args.root,
-            maps=tuple(args.maps),
-            experts=args.experts,
-            episodes=args.episodes,
-            max_steps=args.max_steps,
-            workers=args.workers,
-            seed=args.seed,
-            resume=args.resume,
-            checkpoint_every=args.checkpoint_every,
-            source=args.source,
-            env_kwargs=args.env_kwargs,
-            perturbation=perturbation_from_args(args),
-            dagger=DaggerConfig(policy=args.dagger_policy, expert_mix=args.dagger_expert_mix),
-            shard=args.shard,
-        )
+        config = config_from_args(args)
     except ValueError as exc:
         print(f"lerobot-matt build-dataset: error: {exc}", file=sys.stderr)
         return 2

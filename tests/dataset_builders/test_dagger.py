@@ -102,3 +102,26 @@ def test_dagger_build_is_deterministic(make_config: Callable[..., BuildConfig]) 
     build_dataset(a, progress=False)
     build_dataset(b, progress=False)
     assert_same_frames(a.root, b.root)
+
+
+def test_rebuild_command_reproduces_the_recipe(
+    make_config: Callable[..., BuildConfig], tmp_path: Path
+) -> None:
+    import shlex
+
+    from lerobot_matt.cli.build_dataset import config_from_args
+    from lerobot_matt.cli.main import build_parser
+    from lerobot_matt.dataset_builders.perturbation import RECOVERY
+    from lerobot_matt.dataset_builders.provenance import rebuild_command
+
+    config = make_config(
+        "r",
+        source="env",
+        env_kwargs=BLOCK,
+        perturbation=RECOVERY,
+        dagger=DaggerConfig(policy=str(SHIPPED), expert_mix=0.25),
+    )
+    argv = shlex.split(rebuild_command(config).replace("--root PATH", f"--root {tmp_path / 'again'}"))
+    assert argv[:2] == ["lerobot-matt", "build-dataset"]
+    again = config_from_args(build_parser().parse_args(argv[1:]))
+    assert again.recipe() == config.recipe()
