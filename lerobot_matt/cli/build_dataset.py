@@ -148,8 +148,8 @@ def config_from_args(args: argparse.Namespace) -> BuildConfig:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lerobot_matt.cli.hub_push import push_or_report
     from lerobot_matt.dataset_builders.builder import BuildInterrupted, build_dataset
-    from lerobot_matt.dataset_builders.hub import HubUnavailableError, push_dataset
     from lerobot_matt.dataset_builders.store import BuildStateError
 
     logging.basicConfig(level=logging.WARNING)
@@ -168,10 +168,5 @@ def run(args: argparse.Namespace) -> int:
         return 130
     print(summary.format())
     if args.push_to_hub:
-        try:
-            push_dataset(config.root, config.repo_id, private=args.private or None)
-        except HubUnavailableError as exc:
-            print(f"lerobot-matt build-dataset: error: {exc}", file=sys.stderr)
-            return 1
-        print(f"pushed to https://huggingface.co/datasets/{config.repo_id}")
+        return push_or_report("lerobot-matt build-dataset", config.root, config.repo_id, args.private)
     return 0

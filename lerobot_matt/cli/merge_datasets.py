@@ -33,7 +33,8 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_matt.dataset_builders.hub import HubUnavailableError, push_dataset
+    from lerobot_matt.cli.hub_push import push_or_report
+    from lerobot_matt.dataset_builders.hub import HubUnavailableError
     from lerobot_matt.dataset_builders.merge import MergeError, merge_shards
     from lerobot_matt.dataset_builders.shard_hub import fetch_shards
 
@@ -53,10 +54,5 @@ def run(args: argparse.Namespace) -> int:
         return 1
     print(summary.format())
     if args.push_to_hub:
-        try:
-            push_dataset(args.root, args.repo_id, private=args.private or None)
-        except HubUnavailableError as exc:
-            print(f"lerobot-matt merge-datasets: error: {exc}", file=sys.stderr)
-            return 1
-        print(f"pushed to https://huggingface.co/datasets/{args.repo_id}")
+        return push_or_report("lerobot-matt merge-datasets", args.root, args.repo_id, args.private)
     return 0
