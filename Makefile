@@ -43,6 +43,10 @@ TRAIN_MAPS = $(MAPS)/train_map_0.png $(MAPS)/train_map_1.png $(MAPS)/train_map_2
 EPISODES ?= 48
 STEPS ?= 4000
 DQN_STEPS ?= 100000
+# The evaluation episodes: the released evaluation's seeds and length, the values of
+# lerobot_matt.envs.presets.REFERENCE_EVAL_SEEDS / REFERENCE_EPISODE_STEPS (tests/test_makefile.py checks).
+EVAL_SEEDS ?= 57-76
+EVAL_STEPS ?= 1000
 TRAIN = $(BIN)/lerobot-train --dataset.repo_id=local/matt_train --dataset.root=$(OUT)/dataset \
 	--steps=$(STEPS) --batch_size=16 --num_workers=1 --save_freq=1000 --log_freq=100 --seed=1000
 METHODS = matt_diff=$(OUT)/train/matt_diff,matt_diff_safe=$(OUT)/train/matt_diff,matt_diff_shield=$(OUT)/train/matt_diff,matt_diff_nomap=$(OUT)/train/matt_diff_nomap,bc=$(OUT)/train/matt_bc,dqn=$(OUT)/train/dqn,frontier,uncertainty,time,stationary,never_detect
@@ -60,7 +64,7 @@ reproduce: $(STAMP)
 	$(BIN)/lerobot-matt train-dqn --map $(TRAIN_MAPS) --timesteps $(DQN_STEPS) --preset reference \
 		--collision-mode block --collision-penalty 1.0 --seed 0 --out $(OUT)/train/dqn
 	for p in reference paper; do $(BIN)/lerobot-matt evaluate --map $(MAPS)/evaluation_map.png \
-		--episodes 20 --seeds 57-76 --max-steps 1000 --methods $(METHODS) --protocol $$p --workers 2 \
+		--seeds $(EVAL_SEEDS) --max-steps $(EVAL_STEPS) --methods $(METHODS) --protocol $$p --workers 2 \
 		--out $(OUT)/eval_$$p || exit 1; done
 
 # The shipped model pretrained/matt_diff_cpu (docs/policy.md): recovery data on procedural plans only

@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from lerobot_matt.dataset_builders.build_totals import build_totals, format_totals
 from lerobot_matt.dataset_builders.config import BuildConfig
-from lerobot_matt.dataset_builders.episode import EpisodeRecord, with_stats
+from lerobot_matt.dataset_builders.dataset_episode import DatasetEpisode, with_stats
 from lerobot_matt.dataset_builders.experts.fallback_report import FallbackReport
 from lerobot_matt.dataset_builders.features import dataset_features
 from lerobot_matt.dataset_builders.journal import journal_path, journaled_indices, read_journal, write_journal
@@ -100,12 +100,12 @@ def _init_worker(config: BuildConfig) -> None:
     _WORKER["config"] = config
     _WORKER["features"] = dataset_features(n_slots(config))
     if config.source == "env":
-        from lerobot_matt.dataset_builders.rollout import RolloutSource
+        from lerobot_matt.dataset_builders.episode_source import ExpertEpisodeSource
 
-        _WORKER["source"] = RolloutSource(config)
+        _WORKER["source"] = ExpertEpisodeSource(config)
 
 
-def _generate(spec: EpisodeSpec) -> EpisodeRecord:
+def _generate(spec: EpisodeSpec) -> DatasetEpisode:
     config: BuildConfig = _WORKER["config"]
     if config.source == "synthetic":
         from lerobot_matt.dataset_builders.synthetic import synthetic_episode
@@ -125,7 +125,7 @@ class _FromJournal:
         self._path = path
         self._features = features
 
-    def get(self) -> EpisodeRecord:
+    def get(self) -> DatasetEpisode:
         return with_stats(read_journal(self._path), self._features)
 
 
@@ -143,7 +143,7 @@ def dir_size(root: Path) -> int:
 def _dataset_env_params(config: BuildConfig) -> dict[str, Any] | None:
     if config.source != "env":
         return None
-    from lerobot_matt.dataset_builders.rollout import env_params
+    from lerobot_matt.dataset_builders.episode_source import env_params
 
     return env_params(config)
 
@@ -235,7 +235,7 @@ def build_dataset(config: BuildConfig, progress: bool = True) -> BuildSummary:
                 if len(pending) >= window:
                     break
             while pending:
-                record: EpisodeRecord = pending.popleft().get()
+                record: DatasetEpisode = pending.popleft().get()
                 next_spec = next(queue, None)
                 if next_spec is not None:
                     pending.append(submit(next_spec))

@@ -12,6 +12,7 @@ from lerobot_matt.dataset_builders.dagger import DaggerConfig
 from lerobot_matt.dataset_builders.features import EXPERT_TASKS
 from lerobot_matt.dataset_builders.perturbation import PerturbationConfig
 from lerobot_matt.dataset_builders.shard import Shard
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.envs.world.map_spec import parse_map_spec
 
 PROCEDURAL = "procedural"
@@ -104,14 +105,9 @@ class BuildConfig:
             raise ValueError("BuildConfig.maps must hold at least one map spec, got ()")
         for spec in self.maps:
             _check_map(spec)
-        for name in ("episodes", "max_steps", "workers", "checkpoint_every"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"BuildConfig.{name} must be a positive integer, got {value!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"BuildConfig.seed must be a non-negative integer, got {self.seed!r}")
-        if self.source not in SOURCES:
-            raise ValueError(f"BuildConfig.source must be one of {SOURCES}, got {self.source!r}")
+        check.each_field(self, check.positive_int, "episodes", "max_steps", "workers", "checkpoint_every")
+        check.int_at_least("BuildConfig", "seed", self.seed, 0)
+        check.one_of("BuildConfig", "source", self.source, SOURCES)
         if self.shard is not None:
             try:
                 shard = Shard.parse(self.shard)

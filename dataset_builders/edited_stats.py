@@ -1,4 +1,4 @@
-"""``meta/stats.json`` of an edited dataset, back to what the policies expect (docs/CONTRACT.md).
+"""``meta/stats.json`` of an edited dataset, back to what the policies expect (docs/dataset.md).
 
 LeRobot's dataset tools rewrite ``meta/stats.json``: ``delete_episodes``, ``split`` and ``merge`` aggregate
 the per-episode statistics (the ego map keeps its (4, 1, 1) per-channel shape, but the mask's min/max go
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pyarrow.parquet as pq
 
-from lerobot_matt.dataset_builders.episode import ego_code_histogram, ego_map_stats_from_histogram
+from lerobot_matt.dataset_builders.dataset_episode import ego_code_histogram, ego_map_stats_from_histogram
 from lerobot_matt.dataset_builders.features import EGO_CHANNELS, EGO_LEVELS, EGO_SIZE, OBS_EGO_MAP
 from lerobot_matt.dataset_builders.norm_stats import STATS, fix_stats
 from lerobot_matt.dataset_builders.provenance import write_json_atomic

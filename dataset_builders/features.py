@@ -1,10 +1,10 @@
-"""The dataset's features (docs/CONTRACT.md) and the lossless uint8 storage of the ego map.
+"""The dataset's features (docs/dataset.md) and the lossless uint8 storage of the ego map.
 
 The ego map is stored as a ``uint8`` array ``k`` with ``k / 255 == ego_map`` exactly: its three binary
 channels are 0/1 and the env floors the visit channel to a multiple of 1/255 (``envs/world/ego_map.py``
 computes ``float32(k) / float32(255)``), so nothing is lost. LeRobot returns the column as int64 (it builds
 tensors from Python ints); :func:`decode_ego_map` turns it back into the env's float32 values bit for
-bit and is what the policy's preprocessor applies (docs/CONTRACT.md). the README (Expert datasets) has the
+bit and is what the policy's preprocessor applies (docs/dataset.md). docs/benchmarks.md has the
 measurements behind choosing uint8 over float32 or PNG images.
 """
 
@@ -27,9 +27,8 @@ OBS_EGO_MAP = f"{OBS_PREFIX}ego_map"
 # LeRobot's REWARD / DONE constants already carry the "next." prefix.
 NEXT_REWARD = REWARD
 NEXT_DONE = DONE
-TASK = "task"
 
-# Behaviour names written as the per-frame task string, keyed by expert name (docs/CONTRACT.md).
+# Behaviour names written as the per-frame task string, keyed by expert name (docs/dataset.md).
 EXPERT_TASKS: dict[str, str] = {
     "frontier": "frontier exploration",
     "uncertainty": "uncertainty-based hybrid",

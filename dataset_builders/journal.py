@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_matt.dataset_builders.episode import EpisodeRecord
+from lerobot_matt.dataset_builders.dataset_episode import DatasetEpisode
 from lerobot_matt.dataset_builders.plan import EpisodeSpec
 
 _PREFIX = "episode_"
@@ -34,7 +34,7 @@ def journal_path(journal_dir: Path, index: int) -> Path:
     return journal_dir / f"{_PREFIX}{index:06d}{_SUFFIX}"
 
 
-def write_journal(journal_dir: Path, record: EpisodeRecord) -> Path:
+def write_journal(journal_dir: Path, record: DatasetEpisode) -> Path:
     journal_dir.mkdir(parents=True, exist_ok=True)
     path = journal_path(journal_dir, record.spec.index)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -51,12 +51,12 @@ def write_journal(journal_dir: Path, record: EpisodeRecord) -> Path:
     return path
 
 
-def read_journal(path: Path) -> EpisodeRecord:
+def read_journal(path: Path) -> DatasetEpisode:
     raw = zlib.decompress(path.read_bytes())
     with np.load(io.BytesIO(raw), allow_pickle=False) as data:
         meta = json.loads(str(data[_META]))
         frames = {key[len(_FRAME) :]: data[key] for key in data.files if key.startswith(_FRAME)}
-    return EpisodeRecord(spec=EpisodeSpec(**meta["spec"]), frames=frames, provenance=meta["provenance"])
+    return DatasetEpisode(spec=EpisodeSpec(**meta["spec"]), frames=frames, provenance=meta["provenance"])
 
 
 def journaled_indices(journal_dir: Path) -> set[int]:

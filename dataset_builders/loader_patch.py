@@ -13,13 +13,25 @@ column from the underlying Arrow table and converts it with numpy. The dtypes ar
 not understand (nulls, strings, an index mapping left by ``Dataset.select``) goes to LeRobot's original
 method, so the patch can only change speed, never values.
 
-The patch is applied when this module is imported, which ``lerobot_matt`` does at import time through
-``lerobot_matt._registration``; ``lerobot-train`` imports the plugin before it builds the dataset.
+Scope: the fast path only runs for this project's datasets, recognised by the ego-map feature
+``observation.ego_map`` in the dataset's ``meta/info.json`` (every lerobot-matt build has it, and it
+is kept by merges, edits and Hub uploads, unlike files outside LeRobot's layout). For any other dataset
+the patched methods (the delta query, ``get_item`` and pickling) call LeRobot's saved originals straight
+away, so other policies' training is unchanged.
+
+Opt-out: the patch is installed when this module is imported, which ``lerobot_matt`` does at import
+time through ``lerobot_matt._registration`` (``lerobot-train`` imports the plugin before it builds the
+dataset). The environment variable ``LEROBOT_MATT_LOADER_PATCH`` is read at that moment: unset, empty,
+``1``, ``on``, ``true`` or ``yes`` (the default: on) install it; ``0``, ``off``, ``false`` or ``no``
+(any case) leave LeRobot's ``DatasetReader`` untouched; any other value raises ``ValueError``.
+:func:`is_installed` tells whether it is installed; :func:`apply` and :func:`remove` switch it
+explicitly, whatever the variable says.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -28,11 +40,44 @@ import pyarrow as pa
 import torch
 from lerobot.datasets.dataset_reader import DatasetReader
 
+from lerobot_matt.dataset_builders.features import OBS_EGO_MAP
+
 logger = logging.getLogger(__name__)
 
 _ORIGINAL_QUERY: Callable[[DatasetReader, dict[str, list[int]]], dict] = DatasetReader._query_hf_dataset
 _ORIGINAL_GET_ITEM: Callable[[DatasetReader, Any], dict] = DatasetReader.get_item
+# Inherited from object (DatasetReader defines none): what pickles a reader that is not ours.
+_ORIGINAL_REDUCE_EX: Callable[[DatasetReader, int], Any] = DatasetReader.__reduce_ex__
 _PATCH_FLAG = "_lerobot_matt_fast_query"
+
+ENV_VAR = "LEROBOT_MATT_LOADER_PATCH"
+_ENV_ON = frozenset({"", "1", "on", "true", "yes"})
+_ENV_OFF = frozenset({"0", "off", "false", "no"})
+
+# The feature that marks a lerobot-matt dataset (features.dataset_features always has it).
+PROJECT_FEATURE = OBS_EGO_MAP
+
+
+def enabled_by_env(environ: Any = None) -> bool:
+    """Whether ``LEROBOT_MATT_LOADER_PATCH`` asks for the patch (default on); unknown values raise."""
+    raw = (os.environ if environ is None else environ).get(ENV_VAR)
+    if raw is None:
+        return True
+    value = raw.strip().lower()
+    if value in _ENV_ON:
+        return True
+    if value in _ENV_OFF:
+        return False
+    raise ValueError(
+        f"{ENV_VAR}={raw!r} is not understood: use 0/off/false/no to disable the lerobot-matt loader "
+        "patch, or 1/on/true/yes (or leave it unset) to enable it"
+    )
+
+
+def is_project_reader(reader: DatasetReader) -> bool:
+    """True for readers of this project's datasets (the ones the fast path is for)."""
+    features = getattr(getattr(reader, "_meta", None), "features", None)
+    return features is not None and PROJECT_FEATURE in features
 
 
 class _Unsupported(Exception):
@@ -107,6 +152,8 @@ def _column_rows(table: Any, key: str, rows: Sequence[int]) -> torch.Tensor:
 
 def fast_query_hf_dataset(self: DatasetReader, query_indices: dict[str, list[int]]) -> dict:
     """Drop-in replacement for ``DatasetReader._query_hf_dataset`` (same arguments, same results)."""
+    if not is_project_reader(self):
+        return _ORIGINAL_QUERY(self, query_indices)
     hf_dataset = self.hf_dataset
     if hf_dataset is None or getattr(hf_dataset, "_indices", None) is not None:
         return _ORIGINAL_QUERY(self, query_indices)
@@ -198,6 +245,8 @@ def _base_row_view(reader: DatasetReader) -> _BaseRowView | None:
 
 def fast_get_item(self: DatasetReader, idx: Any) -> dict:
     """``DatasetReader.get_item`` run unchanged, except that the base row omits the delta-query keys."""
+    if not is_project_reader(self):
+        return _ORIGINAL_GET_ITEM(self, idx)
     view = _base_row_view(self)
     if view is None:
         return _ORIGINAL_GET_ITEM(self, idx)
@@ -205,7 +254,9 @@ def fast_get_item(self: DatasetReader, idx: Any) -> dict:
 
 
 def _rebuild_reader(cls: type[DatasetReader], state: dict[str, Any]) -> DatasetReader:
-    """Unpickle a ``DatasetReader``; reached through this module, so unpickling applies the patch."""
+    """Unpickle a project ``DatasetReader``; reached through this module, so unpickling installs the
+    patch (the parent had it installed, whatever the worker's environment says)."""
+    apply()
     reader = object.__new__(cls)
     reader.__dict__.update(state)
     return reader
@@ -214,11 +265,14 @@ def _rebuild_reader(cls: type[DatasetReader], state: dict[str, Any]) -> DatasetR
 def _reduce_reader(self: DatasetReader, protocol: int) -> tuple[Any, ...]:
     # lerobot-train's DataLoader workers are spawned and never import the plugin: pickling the reader
     # through _rebuild_reader makes the worker import this module (and so apply the patch) first.
+    # Other datasets' readers pickle exactly as without the plugin.
+    if not is_project_reader(self):
+        return _ORIGINAL_REDUCE_EX(self, protocol)
     return (_rebuild_reader, (type(self), dict(self.__dict__)))
 
 
 def apply() -> None:
-    """Install the fast query (idempotent)."""
+    """Install the fast query (idempotent), whatever ``LEROBOT_MATT_LOADER_PATCH`` says."""
     if getattr(DatasetReader._query_hf_dataset, _PATCH_FLAG, False):
         return
     setattr(fast_query_hf_dataset, _PATCH_FLAG, True)
@@ -235,8 +289,22 @@ def remove() -> None:
         del DatasetReader.__reduce_ex__
 
 
-def is_active() -> bool:
+def is_installed() -> bool:
+    """Whether the patch is currently installed on ``DatasetReader``."""
     return bool(getattr(DatasetReader._query_hf_dataset, _PATCH_FLAG, False))
 
 
-apply()
+is_active = is_installed  # older name, kept for callers
+
+
+def install_from_env() -> bool:
+    """What importing this module does: install the patch unless ``LEROBOT_MATT_LOADER_PATCH`` turns it
+    off (``ValueError`` for an unknown value). Returns whether it is installed."""
+    if enabled_by_env():
+        apply()
+    else:
+        logger.debug("%s is off: LeRobot's DatasetReader is left unpatched", ENV_VAR)
+    return is_installed()
+
+
+install_from_env()

@@ -4,7 +4,7 @@ LeRobot computes array statistics over the last axis only, so a slot of the (K,)
 never detected has min == max == 0, which MIN_MAX turns into a constant -1 (notes section 2.3); the
 same would happen to an ego-map channel that is constant. The ego-map statistics are already per
 channel in decoded units (``episode.ego_map_stats``). The policy excludes both keys from normalisation
-(docs/CONTRACT.md); so that a processor that does apply MIN_MAX still maps them sensibly,
+(docs/dataset.md); so that a processor that does apply MIN_MAX still maps them sensibly,
 :func:`fix_stats` sets their min/max to the declared value range [0, 1]. Other keys are untouched.
 """
 

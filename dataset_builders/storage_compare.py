@@ -48,7 +48,7 @@ def _size(path: Path) -> int:
 
 
 def compare(records: list[Any], samples: int = 30, seed: int = 0) -> dict[str, Any]:
-    """``records``: ``EpisodeRecord`` list (uint8 ego codes). Returns one row of figures per variant."""
+    """``records``: ``DatasetEpisode`` list (uint8 ego codes). Returns one row of figures per variant."""
     import datasets
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 

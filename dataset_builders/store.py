@@ -34,7 +34,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_matt.dataset_builders.build_totals import build_totals
 from lerobot_matt.dataset_builders.card import write_card
-from lerobot_matt.dataset_builders.episode import EpisodeRecord
+from lerobot_matt.dataset_builders.dataset_episode import DatasetEpisode
 from lerobot_matt.dataset_builders.fast_write import fast_save_episode
 from lerobot_matt.dataset_builders.features import FPS
 from lerobot_matt.dataset_builders.journal import prune_journal
@@ -162,15 +162,7 @@ class DatasetStore:
             )
         if root.exists():
             root.rmdir()  # LeRobot's create() insists on making the folder itself
-        dataset = LeRobotDataset.create(
-            repo_id=repo_id,
-            fps=FPS,
-            features=features,
-            root=root,
-            robot_type=ROBOT_TYPE,
-            use_videos=False,
-            video_backend=VIDEO_BACKEND,
-        )
+        dataset = cls._new_dataset(root, repo_id, features)
         store = cls(root, repo_id, features, build_meta, [], checkpoint_every, dataset, first_index)
         store._commit(dataset_finalized=False)
         return store
@@ -218,20 +210,25 @@ class DatasetStore:
             tmp_state = root.parent / f".{root.name}.{os.getpid()}.state"
             shutil.move(str(keep), tmp_state)
             shutil.rmtree(root)
-            dataset = LeRobotDataset.create(
-                repo_id=repo_id,
-                fps=FPS,
-                features=features,
-                root=root,
-                robot_type=ROBOT_TYPE,
-                use_videos=False,
-                video_backend=VIDEO_BACKEND,
-            )
+            dataset = cls._new_dataset(root, repo_id, features)
             shutil.move(str(tmp_state), root / STATE_DIR)
         else:
             dataset = None  # opened lazily with LeRobotDataset.resume
         logger.info("resuming %s after %d committed episodes", root, state["committed_episodes"])
         return cls(root, repo_id, features, build_meta, episodes, checkpoint_every, dataset, first_index)
+
+    @staticmethod
+    def _new_dataset(root: Path, repo_id: str, features: dict[str, dict[str, Any]]) -> LeRobotDataset:
+        """An empty LeRobotDataset in ``root`` (which must not exist): no videos, our fps and robot type."""
+        return LeRobotDataset.create(
+            repo_id=repo_id,
+            fps=FPS,
+            features=features,
+            root=root,
+            robot_type=ROBOT_TYPE,
+            use_videos=False,
+            video_backend=VIDEO_BACKEND,
+        )
 
     @staticmethod
     def _read_state(root: Path) -> dict[str, Any] | None:
@@ -287,7 +284,7 @@ class DatasetStore:
             self._dataset = LeRobotDataset.resume(self.repo_id, root=self.root, video_backend=VIDEO_BACKEND)
         return self._dataset
 
-    def write(self, record: EpisodeRecord) -> None:
+    def write(self, record: DatasetEpisode) -> None:
         """Append one finished episode (it must be the next one of the plan)."""
         expected = self.first_index + self.n_episodes
         if record.spec.index != expected:

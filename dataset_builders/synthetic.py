@@ -2,7 +2,8 @@
 
 Used by the builder tests and by ``perf build --source synthetic`` to exercise the writer, resume and
 Hub paths on realistic-looking frames (coherent binary maps, a quantised visit channel, moving targets).
-It is not the tracking model: no occlusion, no Kalman filter; the real rollouts come from ``rollout.py``.
+It is not the tracking model: no occlusion, no Kalman filter; the real rollouts come from
+``episode_source.py``.
 """
 
 from __future__ import annotations
@@ -11,18 +12,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_matt.dataset_builders.episode import EpisodeRecord
-from lerobot_matt.dataset_builders.features import (
-    EGO_SIZE,
-    NEXT_DONE,
-    NEXT_REWARD,
-    OBS_EGO_MAP,
-    OBS_TARGET_MASK,
-    OBS_TARGETS,
-    encode_ego_map,
-)
+from lerobot_matt.dataset_builders.dataset_episode import COLUMNS, DatasetEpisode, stack_frames
+from lerobot_matt.dataset_builders.features import EGO_SIZE, encode_ego_map
 from lerobot_matt.dataset_builders.plan import EpisodeSpec
 
 _WORLD = 256
@@ -45,7 +37,7 @@ def _floor_plan(rng: np.random.Generator, spec: EpisodeSpec) -> np.ndarray:
     return free
 
 
-def synthetic_episode(spec: EpisodeSpec, n_slots: int) -> EpisodeRecord:
+def synthetic_episode(spec: EpisodeSpec, n_slots: int) -> DatasetEpisode:
     """A deterministic episode for ``spec`` (seeded by ``spec.episode_seed``)."""
     rng = np.random.default_rng(spec.episode_seed)
     free = _floor_plan(np.random.default_rng(spec.map_seed or 0), spec)
@@ -63,7 +55,7 @@ def synthetic_episode(spec: EpisodeSpec, n_slots: int) -> EpisodeRecord:
     mu = np.zeros((n_slots, 2))
     cov = np.tile(np.eye(2) * _SIGMA_BAR**2, (n_slots, 1, 1))
     detected = np.zeros(n_slots, dtype=bool)
-    out: dict[str, list[np.ndarray]] = {k: [] for k in ("state", "targets", "mask", "ego", "action", "r")}
+    out: dict[str, list[np.ndarray]] = {k: [] for k in COLUMNS}
     for _t in range(spec.max_steps):
         ix, iy = int(pos[0]), int(pos[1])
         y0, y1, x0, x1 = iy - _FOV_RADIUS, iy + _FOV_RADIUS + 1, ix - _FOV_RADIUS, ix + _FOV_RADIUS + 1
@@ -108,21 +100,10 @@ def synthetic_episode(spec: EpisodeSpec, n_slots: int) -> EpisodeRecord:
         out["state"].append(np.array([pos[0], pos[1], np.arctan2(vel[1], vel[0])], dtype=np.float32))
         out["targets"].append(tgt)
         out["mask"].append(detected.astype(np.float32))
-        out["ego"].append(window)
+        out["ego"].append(encode_ego_map(window))
         out["action"].append(action)
         out["r"].append(np.array([-0.1 * float(logdet.sum())], dtype=np.float32))
-    length = spec.max_steps
-    done = np.zeros((length, 1), dtype=bool)
-    done[-1] = True
-    frames = {
-        OBS_STATE: np.stack(out["state"]),
-        OBS_TARGETS: np.stack(out["targets"]),
-        OBS_TARGET_MASK: np.stack(out["mask"]),
-        OBS_EGO_MAP: encode_ego_map(np.stack(out["ego"])),
-        ACTION: np.stack(out["action"]),
-        NEXT_REWARD: np.stack(out["r"]),
-        NEXT_DONE: done,
-    }
+    frames = stack_frames(out)
     provenance: dict[str, Any] = {
         "source": "synthetic",
         "map_id": Path(spec.map_spec).stem if spec.map_spec.endswith(".png") else "procedural",
@@ -130,4 +111,4 @@ def synthetic_episode(spec: EpisodeSpec, n_slots: int) -> EpisodeRecord:
         "end_reason": "max_steps",
         "env_params": {"world_px": _WORLD, "fov_radius_px": _FOV_RADIUS},
     }
-    return EpisodeRecord(spec=spec, frames=frames, provenance=provenance)
+    return DatasetEpisode(spec=spec, frames=frames, provenance=provenance)

@@ -3,9 +3,9 @@
 * ``paper``: what the paper's text says (p + u with heading atan2(u), collisions terminate,
   (w_x, w_y) ~ U[0.8, 1.2] per episode, measurement noise r = 0.05) with the reference's estimator
   (W_hat = diag(90, 40), R_hat = 0.25 I, map-centre prior) since the paper leaves R_hat open.
-* ``reference``: the authors' released evaluation (spec sections 1-2): momentum 0.5, heading
-  smoothing 0.3, collision freeze, fixed (0.8, 1.2), no measurement noise, end-pose-only collision
-  check. On ``evaluation_map.png`` with seeds 57..76 it reproduces the released spawns and target motion.
+* ``reference``: the authors' released evaluation: momentum 0.5, heading smoothing 0.3, collision
+  freeze, fixed (0.8, 1.2), no measurement noise, end-pose-only collision check. On ``evaluation_map.png``
+  with seeds 57..76 it reproduces the released spawns and target motion.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ from lerobot_matt.envs.world.params import AgentParams, TargetParams, WorldParam
 
 PRESETS = ("paper", "reference")
 
+# The released evaluation's episodes: seeds 57..76, 1000 steps each. The Makefile's EVAL_SEEDS and
+# EVAL_STEPS repeat them (tests/test_makefile.py checks that they agree).
 REFERENCE_EVAL_SEEDS = tuple(range(57, 77))
 REFERENCE_EPISODE_STEPS = 1000
 

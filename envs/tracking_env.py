@@ -197,7 +197,7 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._terminated = False
         self._episode = EpisodeLog()
 
-    # ------------------------------------------------------------------ public state (CONTRACT.md)
+    # ------------------------------------------------------------------ public state (docs/architecture.md)
     @property
     def world_state(self) -> WorldState:
         if self._state is None:

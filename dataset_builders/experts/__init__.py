@@ -9,6 +9,7 @@ Usage::
 """
 
 from .base import EXPLORE, TRACK, Expert
+from .expert_view import ExpertView
 from .factory import EXPERTS, make_expert
 from .params import (
     ExpertParams,
@@ -21,7 +22,6 @@ from .params import (
     TrackParams,
     UncertaintyParams,
 )
-from .view import ExpertView
 
 __all__ = [
     "EXPERTS",

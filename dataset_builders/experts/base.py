@@ -10,12 +10,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .expert_view import ExpertView
 from .explorer import FrontierExplorer
 from .grid import PlanningGrid
 from .navigator import Navigator, NavStatus
 from .params import ExpertParams
 from .tracking import Tracker
-from .view import ExpertView
 
 EXPLORE = "explore"
 TRACK = "track"

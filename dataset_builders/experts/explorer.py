@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .expert_view import ExpertView
 from .frontiers import (
     Candidate,
     CoarseMaps,
@@ -27,7 +28,6 @@ from .frontiers import (
 from .grid import PlanningGrid
 from .navigator import NavStatus
 from .params import FrontierParams
-from .view import ExpertView
 
 
 class FrontierExplorer:

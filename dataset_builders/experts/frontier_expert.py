@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import EXPLORE, Expert
-from .view import ExpertView
+from .expert_view import ExpertView
 
 
 class FrontierExpert(Expert):

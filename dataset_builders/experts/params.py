@@ -5,17 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from lerobot_matt.envs.world import validation as check
+
 PLANNERS = ("grid", "rrt")
-
-
-def _positive(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{owner}.{name} must be a finite number > 0, got {value!r}")
-
-
-def _non_negative(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{owner}.{name} must be a finite number >= 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -55,32 +47,24 @@ class GridParams:
     planner: str = "grid"
 
     def __post_init__(self) -> None:
-        _positive("GridParams", "footprint_radius", self.footprint_radius)
-        _non_negative("GridParams", "safety_margin", self.safety_margin)
-        for name in ("cell", "coarse_cell"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, int) and 1 <= v <= 16):
-                raise ValueError(f"GridParams.{name} must be an int in [1, 16], got {v!r}")
+        check.positive("GridParams", "footprint_radius", self.footprint_radius)
+        check.non_negative("GridParams", "safety_margin", self.safety_margin)
+        check.each_field(self, check.int_at_least, "cell", "coarse_cell", minimum=1, at_most=16)
         if self.coarse_cell < self.cell:
             raise ValueError(f"GridParams.coarse_cell must be >= cell, got {self.coarse_cell!r}")
-        if not (isinstance(self.keep_fraction, int | float) and 0.0 < self.keep_fraction <= 1.0):
-            raise ValueError(f"GridParams.keep_fraction must be in (0, 1], got {self.keep_fraction!r}")
+        check.in_range("GridParams", "keep_fraction", self.keep_fraction, 0.0, 1.0, low_open=True)
         if not isinstance(self.adaptive_margin, bool):
             raise ValueError(f"GridParams.adaptive_margin must be a bool, got {self.adaptive_margin!r}")
-        _non_negative("GridParams", "clearance_weight", self.clearance_weight)
-        if isinstance(self.fine_max_px, bool) or not (
-            isinstance(self.fine_max_px, int) and self.fine_max_px >= 0
-        ):
-            raise ValueError(f"GridParams.fine_max_px must be an int >= 0, got {self.fine_max_px!r}")
+        check.non_negative("GridParams", "clearance_weight", self.clearance_weight)
+        check.int_at_least("GridParams", "fine_max_px", self.fine_max_px, 0)
         for m in self.relaxed_margins:
-            _non_negative("GridParams", "relaxed_margins", m)
+            check.non_negative("GridParams", "relaxed_margins", m)
             if m >= self.safety_margin and self.safety_margin > 0:
                 raise ValueError(
                     f"GridParams.relaxed_margins must be < safety_margin={self.safety_margin}, got {m!r}"
                 )
-        _positive("GridParams", "snap_radius", self.snap_radius)
-        if self.planner not in PLANNERS:
-            raise ValueError(f"GridParams.planner must be one of {PLANNERS}, got {self.planner!r}")
+        check.positive("GridParams", "snap_radius", self.snap_radius)
+        check.one_of("GridParams", "planner", self.planner, PLANNERS)
 
 
 @dataclass(frozen=True)
@@ -107,18 +91,12 @@ class RrtParams:
     check_resolution_cells: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("max_iterations", "retry_iterations"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"RrtParams.{name} must be an int >= 1, got {v!r}")
-        _positive("RrtParams", "range_px", self.range_px)
-        if not (0.0 <= self.goal_bias <= 1.0):
-            raise ValueError(f"RrtParams.goal_bias must be in [0, 1], got {self.goal_bias!r}")
-        _positive("RrtParams", "goal_tolerance_px", self.goal_tolerance_px)
-        if not (0.0 < self.check_resolution_cells <= 1.0):
-            raise ValueError(
-                f"RrtParams.check_resolution_cells must be in (0, 1], got {self.check_resolution_cells!r}"
-            )
+        check.each_field(self, check.positive_int, "max_iterations", "retry_iterations")
+        check.each_field(self, check.positive, "range_px", "goal_tolerance_px")
+        check.probability("RrtParams", "goal_bias", self.goal_bias)
+        check.in_range(
+            "RrtParams", "check_resolution_cells", self.check_resolution_cells, 0.0, 1.0, low_open=True
+        )
         if not (self.cost_ratio >= 1.0):
             raise ValueError(f"RrtParams.cost_ratio must be >= 1 (or inf), got {self.cost_ratio!r}")
 
@@ -158,7 +136,9 @@ class FollowerParams:
     arrive_radius: float = 6.0
 
     def __post_init__(self) -> None:
-        for name in (
+        check.each_field(
+            self,
+            check.positive,
             "max_step",
             "min_speed",
             "lookahead",
@@ -168,20 +148,15 @@ class FollowerParams:
             "clear_slow",
             "safe_clearance",
             "arrive_radius",
-        ):
-            _positive("FollowerParams", name, getattr(self, name))
-        _non_negative("FollowerParams", "curvature_gain", self.curvature_gain)
-        _non_negative("FollowerParams", "clear_stop", self.clear_stop)
+        )
+        check.each_field(self, check.non_negative, "curvature_gain", "clear_stop")
         if self.min_lookahead > self.lookahead:
             raise ValueError(f"FollowerParams.min_lookahead must be <= lookahead, got {self.min_lookahead!r}")
         if self.min_speed > self.max_step:
             raise ValueError(f"FollowerParams.min_speed must be <= max_step, got {self.min_speed!r}")
         if self.clear_stop >= self.clear_slow:
             raise ValueError(f"FollowerParams.clear_stop must be < clear_slow, got {self.clear_stop!r}")
-        if not (0.0 < self.min_clear_scale <= 1.0):
-            raise ValueError(
-                f"FollowerParams.min_clear_scale must be in (0, 1], got {self.min_clear_scale!r}"
-            )
+        check.in_range("FollowerParams", "min_clear_scale", self.min_clear_scale, 0.0, 1.0, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -201,16 +176,9 @@ class NavigatorParams:
     stall_steps: int = 6
 
     def __post_init__(self) -> None:
-        _positive("NavigatorParams", "goal_moved_px", self.goal_moved_px)
-        _positive("NavigatorParams", "off_path_px", self.off_path_px)
-        if not (isinstance(self.failed_goal_cooldown, int) and self.failed_goal_cooldown >= 0):
-            raise ValueError(
-                f"NavigatorParams.failed_goal_cooldown must be an int >= 0, got {self.failed_goal_cooldown!r}"
-            )
-        if isinstance(self.stall_steps, bool) or not (
-            isinstance(self.stall_steps, int) and self.stall_steps >= 1
-        ):
-            raise ValueError(f"NavigatorParams.stall_steps must be an int >= 1, got {self.stall_steps!r}")
+        check.each_field(self, check.positive, "goal_moved_px", "off_path_px")
+        check.int_at_least("NavigatorParams", "failed_goal_cooldown", self.failed_goal_cooldown, 0)
+        check.positive_int("NavigatorParams", "stall_steps", self.stall_steps)
 
 
 @dataclass(frozen=True)
@@ -271,7 +239,9 @@ class FrontierParams:
     recent_goals: int = 12
 
     def __post_init__(self) -> None:
-        for name in (
+        check.each_field(
+            self,
+            check.positive,
             "detect_radius_px",
             "gain_radius_px",
             "tabu_radius_px",
@@ -279,13 +249,11 @@ class FrontierParams:
             "revisit_min_px",
             "look_px",
             "search_px",
-        ):
-            _positive("FrontierParams", name, getattr(self, name))
-        if isinstance(self.look_steps, bool) or not (
-            isinstance(self.look_steps, int) and self.look_steps >= 0
-        ):
-            raise ValueError(f"FrontierParams.look_steps must be an int >= 0, got {self.look_steps!r}")
-        for name in (
+        )
+        check.int_at_least("FrontierParams", "look_steps", self.look_steps, 0)
+        check.each_field(
+            self,
+            check.non_negative,
             "w_dist",
             "w_visit",
             "w_gain",
@@ -293,19 +261,17 @@ class FrontierParams:
             "switch_margin",
             "w_revisit_dist",
             "w_revisit_visit",
-        ):
-            _non_negative("FrontierParams", name, getattr(self, name))
-        for name in (
+        )
+        check.each_field(
+            self,
+            check.positive_int,
             "max_tabu",
             "min_cluster_cells",
             "min_gain_px",
             "reselect_every",
             "revisit_samples",
             "recent_goals",
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"FrontierParams.{name} must be an int >= 1, got {v!r}")
+        )
 
 
 @dataclass(frozen=True)
@@ -326,10 +292,8 @@ class TrackParams:
     nudge_px: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("standoff_px", "hold_radius_px", "nudge_px"):
-            _positive("TrackParams", name, getattr(self, name))
-        if not (isinstance(self.n_viewpoints, int) and self.n_viewpoints >= 4):
-            raise ValueError(f"TrackParams.n_viewpoints must be an int >= 4, got {self.n_viewpoints!r}")
+        check.each_field(self, check.positive, "standoff_px", "hold_radius_px", "nudge_px")
+        check.int_at_least("TrackParams", "n_viewpoints", self.n_viewpoints, 4)
         if self.hold_radius_px < self.standoff_px:
             raise ValueError(
                 f"TrackParams.hold_radius_px must be >= standoff_px, got {self.hold_radius_px!r}"
@@ -358,10 +322,7 @@ class UncertaintyParams:
             raise ValueError(
                 f"UncertaintyParams.logdet_release must be < logdet_threshold, got {self.logdet_release!r}"
             )
-        for name in ("max_track_steps", "give_up_cooldown"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"UncertaintyParams.{name} must be an int >= 1, got {v!r}")
+        check.each_field(self, check.positive_int, "max_track_steps", "give_up_cooldown")
 
 
 @dataclass(frozen=True)
@@ -377,10 +338,7 @@ class TimeParams:
     retrack_cooldown: int = 300
 
     def __post_init__(self) -> None:
-        for name in ("track_steps", "retrack_cooldown"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"TimeParams.{name} must be an int >= 1, got {v!r}")
+        check.each_field(self, check.positive_int, "track_steps", "retrack_cooldown")
 
 
 @dataclass(frozen=True)
@@ -397,18 +355,7 @@ class ExpertParams:
     time: TimeParams = field(default_factory=TimeParams)
 
     def __post_init__(self) -> None:
-        for name, cls in (
-            ("grid", GridParams),
-            ("rrt", RrtParams),
-            ("follower", FollowerParams),
-            ("navigator", NavigatorParams),
-            ("frontier", FrontierParams),
-            ("track", TrackParams),
-            ("uncertainty", UncertaintyParams),
-            ("time", TimeParams),
-        ):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"ExpertParams.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
+        check.nested_dataclasses(self)
 
     @classmethod
     def legacy(cls) -> ExpertParams:

@@ -126,7 +126,7 @@ class RrtStarPlanner:
         objective = ob.PathLengthOptimizationObjective(si)
         straight = math.hypot(float(goal[0] - start[0]), float(goal[1] - start[1]))
         threshold = self.params.cost_ratio * straight if math.isfinite(self.params.cost_ratio) else math.inf
-        objective.setCostThreshold(ob.Cost(threshold))  # before setup(), else ignored (notes §6.8)
+        objective.setCostThreshold(ob.Cost(threshold))  # before setup(): OMPL ignores a threshold set later
         ss.setOptimizationObjective(objective)
         planner = og.RRTstar(si)
         planner.setRange(self.params.range_px / self.cell)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import EXPLORE, TRACK, Expert
-from .view import ExpertView
+from .expert_view import ExpertView
 
 
 class TimeExpert(Expert):

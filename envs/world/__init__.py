@@ -1,4 +1,4 @@
-"""The tracking world: pure numpy (no torch / lerobot imports). See docs/CONTRACT.md for the API."""
+"""The tracking world: pure numpy (no torch / lerobot imports). See docs/architecture.md for the API."""
 
 from lerobot_matt.envs.world.agent import footprint_collides, step_agent, wrap_angle
 from lerobot_matt.envs.world.ego_map import build_ego_map, visit_scale

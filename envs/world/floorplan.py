@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.envs.world.occupancy import MAX_MAP_SIDE_PX, OccupancyMap
 
 
@@ -43,7 +44,9 @@ class FloorPlanParams:
     corridor_max_px: int = 40
 
     def __post_init__(self) -> None:
-        for name in (
+        check.each_field(
+            self,
+            check.positive_int,
             "min_side",
             "max_side",
             "outer_wall_px",
@@ -54,10 +57,7 @@ class FloorPlanParams:
             "max_room_px",
             "corridor_min_px",
             "corridor_max_px",
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
-                raise ValueError(f"FloorPlanParams.{name} must be a positive int, got {v!r}")
+        )
         if self.max_side < self.min_side or self.max_side > MAX_MAP_SIDE_PX:
             raise ValueError(
                 f"FloorPlanParams.max_side must be in [min_side, {MAX_MAP_SIDE_PX}], got {self.max_side!r}"
@@ -76,10 +76,7 @@ class FloorPlanParams:
             raise ValueError(
                 f"FloorPlanParams.max_room_px must be >= 2 * min_room_px + wall_px, got {self.max_room_px!r}"
             )
-        for name in ("second_door_prob", "corridor_prob"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
-                raise ValueError(f"FloorPlanParams.{name} must be in [0, 1], got {v!r}")
+        check.each_field(self, check.probability, "second_door_prob", "corridor_prob")
         if self.corridor_max_px < self.corridor_min_px:
             raise ValueError(
                 f"FloorPlanParams.corridor_max_px must be >= corridor_min_px, got {self.corridor_max_px!r}"

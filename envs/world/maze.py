@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.envs.world.occupancy import MAX_MAP_SIDE_PX
 
 
@@ -33,10 +34,16 @@ class MazeParams:
     loop_prob: float = 0.15
 
     def __post_init__(self) -> None:
-        for name in ("min_cells", "max_cells", "pitch_min_px", "pitch_max_px", "wall_px", "door_min_px"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
-                raise ValueError(f"MazeParams.{name} must be a positive int, got {v!r}")
+        check.each_field(
+            self,
+            check.positive_int,
+            "min_cells",
+            "max_cells",
+            "pitch_min_px",
+            "pitch_max_px",
+            "wall_px",
+            "door_min_px",
+        )
         if self.min_cells < 2 or self.max_cells < self.min_cells:
             raise ValueError(f"MazeParams.max_cells must be >= min_cells >= 2, got {self.max_cells!r}")
         if self.pitch_max_px < self.pitch_min_px:
@@ -47,8 +54,7 @@ class MazeParams:
             )
         if self.max_cells * self.pitch_max_px + self.wall_px > MAX_MAP_SIDE_PX:
             raise ValueError(f"MazeParams: max_cells * pitch_max_px exceeds {MAX_MAP_SIDE_PX} px")
-        if not (isinstance(self.loop_prob, int | float) and 0.0 <= self.loop_prob <= 1.0):
-            raise ValueError(f"MazeParams.loop_prob must be in [0, 1], got {self.loop_prob!r}")
+        check.probability("MazeParams", "loop_prob", self.loop_prob)
 
 
 def _open(

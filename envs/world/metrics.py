@@ -1,7 +1,7 @@
 """Tracking metrics: the paper's per-step RMSE / NLL / entropy and the reference code's aggregation.
 
 Two families live here, because the paper's text and the numbers in its Table come from different
-computations (REFERENCE_SPEC section 7):
+computations (see docs/deviations.md):
 
 * **Paper formulas** (section "Episode-Averaged Results"), one value per timestep over the detected set
   I^(D); undetected existing targets count as N(0, Sigma_bar):
@@ -199,7 +199,7 @@ def reference_step_terms(
     cov: np.ndarray,
     cov_cap_px: float = 250.0,
 ) -> ReferenceTerms:
-    """Per-slot terms of the released evaluation (spec 7.2) on the raw Kalman belief.
+    """Per-slot terms of the released evaluation (``evals/eval_core.py``) on the raw Kalman belief.
 
     Shapes (..., K, 2), (..., K), (..., K, 2), (..., K, 2, 2); any leading dims (one step or a whole
     episode). The covariance S is the symmetric part of ``cov`` with eigenvalues clipped to
@@ -269,7 +269,8 @@ def reference_target_averages(terms: ReferenceTerms, exists: np.ndarray) -> Targ
 def reference_episode_means(terms: ReferenceTerms, exists: np.ndarray) -> dict[str, float]:
     """What the released eval scripts print per episode: means over all existing (t, k) pairs.
 
-    ``rmse`` = sqrt(mean sq_error), ``nll`` and ``entropy`` = plain means (spec 7.3, last paragraph).
+    ``rmse`` = sqrt(mean sq_error), ``nll`` and ``entropy`` = plain means over
+    the same pairs, as the released eval scripts compute them.
     """
     sq = np.asarray(terms.sq_error, dtype=np.float64)
     ex = np.broadcast_to(np.asarray(exists, dtype=bool), sq.shape)

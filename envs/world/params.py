@@ -11,32 +11,17 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
+from lerobot_matt.envs.world import validation as check
+
 CollisionMode = Literal["block", "freeze", "terminate"]
 PriorMean = Literal["map_centre", "origin"]
 _COLLISION_MODES = ("block", "freeze", "terminate")
 _PRIOR_MEANS = ("map_centre", "origin")
 
 
-def _finite(name: str, value: float) -> None:
-    if not isinstance(value, int | float) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-
-
-def _positive(name: str, value: float) -> None:
-    _finite(name, value)
-    if value <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-
-
-def _non_negative(name: str, value: float) -> None:
-    _finite(name, value)
-    if value < 0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-
-
-def _positive_int(name: str, value: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-        raise ValueError(f"{name} must be a positive int, got {value!r}")
+def _pair(owner: str, name: str, value: tuple[float, float]) -> None:
+    if len(value) != 2:
+        raise ValueError(f"{owner}.{name} must have 2 entries, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -65,21 +50,12 @@ class AgentParams:
     spawn_clearance: float = 8.0
 
     def __post_init__(self) -> None:
-        _positive("AgentParams.max_step", self.max_step)
-        _finite("AgentParams.momentum", self.momentum)
-        if not 0.0 <= self.momentum < 1.0:
-            raise ValueError(f"AgentParams.momentum must be in [0, 1), got {self.momentum!r}")
-        _finite("AgentParams.heading_smoothing", self.heading_smoothing)
-        if not 0.0 < self.heading_smoothing <= 1.0:
-            raise ValueError(
-                f"AgentParams.heading_smoothing must be in (0, 1], got {self.heading_smoothing!r}"
-            )
-        _positive_int("AgentParams.footprint_px", self.footprint_px)
-        if self.collision_mode not in _COLLISION_MODES:
-            raise ValueError(
-                f"AgentParams.collision_mode must be one of {_COLLISION_MODES}, got {self.collision_mode!r}"
-            )
-        _non_negative("AgentParams.spawn_clearance", self.spawn_clearance)
+        check.positive("AgentParams", "max_step", self.max_step)
+        check.in_range("AgentParams", "momentum", self.momentum, 0.0, 1.0, high_open=True)
+        check.in_range("AgentParams", "heading_smoothing", self.heading_smoothing, 0.0, 1.0, low_open=True)
+        check.positive_int("AgentParams", "footprint_px", self.footprint_px)
+        check.one_of("AgentParams", "collision_mode", self.collision_mode, _COLLISION_MODES)
+        check.non_negative("AgentParams", "spawn_clearance", self.spawn_clearance)
 
 
 @dataclass(frozen=True)
@@ -101,19 +77,15 @@ class FovParams:
     filter_angle_rad: float = 0.05
 
     def __post_init__(self) -> None:
-        _positive("FovParams.fov_rad", self.fov_rad)
-        if self.fov_rad >= math.pi:
-            raise ValueError(f"FovParams.fov_rad must be < pi, got {self.fov_rad!r}")
-        _positive("FovParams.range_px", self.range_px)
-        _positive_int("FovParams.n_rays", self.n_rays)
-        if self.n_rays < 2:
-            raise ValueError(f"FovParams.n_rays must be >= 2, got {self.n_rays!r}")
-        _non_negative("FovParams.inner_radius_px", self.inner_radius_px)
+        check.in_range("FovParams", "fov_rad", self.fov_rad, 0.0, math.pi, low_open=True, high_open=True)
+        check.positive("FovParams", "range_px", self.range_px)
+        check.int_at_least("FovParams", "n_rays", self.n_rays, 2)
+        check.non_negative("FovParams", "inner_radius_px", self.inner_radius_px)
         if self.inner_radius_px >= self.range_px * math.cos(self.fov_rad / 2):
             raise ValueError(
                 f"FovParams.inner_radius_px must be below the central range, got {self.inner_radius_px!r}"
             )
-        _non_negative("FovParams.filter_angle_rad", self.filter_angle_rad)
+        check.non_negative("FovParams", "filter_angle_rad", self.filter_angle_rad)
 
 
 @dataclass(frozen=True)
@@ -143,28 +115,28 @@ class TargetParams:
     spawn_tries: int = 5000
 
     def __post_init__(self) -> None:
-        _positive_int("TargetParams.min_targets", self.min_targets)
-        _positive_int("TargetParams.max_targets", self.max_targets)
+        check.each_field(self, check.positive_int, "min_targets", "max_targets", "spawn_tries")
         if self.max_targets < self.min_targets:
             raise ValueError(
                 f"TargetParams.max_targets must be >= min_targets ({self.min_targets}), "
                 f"got {self.max_targets!r}"
             )
-        _non_negative("TargetParams.sigma_low", self.sigma_low)
-        _non_negative("TargetParams.sigma_high", self.sigma_high)
+        check.each_field(self, check.non_negative, "sigma_low", "sigma_high")
         if self.sigma_high < self.sigma_low:
             raise ValueError(
                 f"TargetParams.sigma_high must be >= sigma_low ({self.sigma_low}), got {self.sigma_high!r}"
             )
-        if len(self.fixed_sigma) != 2:
-            raise ValueError(f"TargetParams.fixed_sigma must have 2 entries, got {self.fixed_sigma!r}")
+        _pair("TargetParams", "fixed_sigma", self.fixed_sigma)
         for v in self.fixed_sigma:
-            _non_negative("TargetParams.fixed_sigma", v)
-        _non_negative("TargetParams.measurement_noise_std", self.measurement_noise_std)
-        _non_negative("TargetParams.spawn_clearance", self.spawn_clearance)
-        _non_negative("TargetParams.min_dist_robot", self.min_dist_robot)
-        _non_negative("TargetParams.min_dist_targets", self.min_dist_targets)
-        _positive_int("TargetParams.spawn_tries", self.spawn_tries)
+            check.non_negative("TargetParams", "fixed_sigma", v)
+        check.each_field(
+            self,
+            check.non_negative,
+            "measurement_noise_std",
+            "spawn_clearance",
+            "min_dist_robot",
+            "min_dist_targets",
+        )
 
 
 @dataclass(frozen=True)
@@ -186,20 +158,15 @@ class KalmanParams:
     sigma_bar_px: float = 250.0
 
     def __post_init__(self) -> None:
-        if len(self.process_noise) != 2:
-            raise ValueError(f"KalmanParams.process_noise must have 2 entries, got {self.process_noise!r}")
+        _pair("KalmanParams", "process_noise", self.process_noise)
         for v in self.process_noise:
-            _non_negative("KalmanParams.process_noise", v)
-        _positive("KalmanParams.measurement_noise", self.measurement_noise)
-        if self.prior_mean not in _PRIOR_MEANS:
-            raise ValueError(
-                f"KalmanParams.prior_mean must be one of {_PRIOR_MEANS}, got {self.prior_mean!r}"
-            )
-        if len(self.prior_cov) != 2:
-            raise ValueError(f"KalmanParams.prior_cov must have 2 entries, got {self.prior_cov!r}")
+            check.non_negative("KalmanParams", "process_noise", v)
+        check.positive("KalmanParams", "measurement_noise", self.measurement_noise)
+        check.one_of("KalmanParams", "prior_mean", self.prior_mean, _PRIOR_MEANS)
+        _pair("KalmanParams", "prior_cov", self.prior_cov)
         for v in self.prior_cov:
-            _positive("KalmanParams.prior_cov", v)
-        _positive("KalmanParams.sigma_bar_px", self.sigma_bar_px)
+            check.positive("KalmanParams", "prior_cov", v)
+        check.positive("KalmanParams", "sigma_bar_px", self.sigma_bar_px)
 
 
 @dataclass(frozen=True)
@@ -217,13 +184,8 @@ class EgoMapParams:
     visit_percentile: float = 99.0
 
     def __post_init__(self) -> None:
-        _positive_int("EgoMapParams.size", self.size)
-        _positive_int("EgoMapParams.px_per_cell", self.px_per_cell)
-        _finite("EgoMapParams.visit_percentile", self.visit_percentile)
-        if not 0.0 < self.visit_percentile <= 100.0:
-            raise ValueError(
-                f"EgoMapParams.visit_percentile must be in (0, 100], got {self.visit_percentile!r}"
-            )
+        check.each_field(self, check.positive_int, "size", "px_per_cell")
+        check.in_range("EgoMapParams", "visit_percentile", self.visit_percentile, 0.0, 100.0, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -238,16 +200,8 @@ class WorldParams:
     n_slots: int = 6
 
     def __post_init__(self) -> None:
-        for name, cls in (
-            ("agent", AgentParams),
-            ("fov", FovParams),
-            ("targets", TargetParams),
-            ("kalman", KalmanParams),
-            ("ego", EgoMapParams),
-        ):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"WorldParams.{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
-        _positive_int("WorldParams.n_slots", self.n_slots)
+        check.nested_dataclasses(self)
+        check.positive_int("WorldParams", "n_slots", self.n_slots)
         if self.n_slots < self.targets.max_targets:
             raise ValueError(
                 f"WorldParams.n_slots must be >= targets.max_targets ({self.targets.max_targets}), "

@@ -1,4 +1,4 @@
-"""The mutable world state (owned by the env; see docs/CONTRACT.md for what consumers may read)."""
+"""The mutable world state (owned by the env; see docs/architecture.md for what consumers may read)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from lerobot_matt.envs.world.targets import TargetNoise
 class WorldState:
     """State of one episode.
 
-    Public (CONTRACT.md): ``step, pose, velocity, frozen, collided, known, visits, fov_rays, fov_mask,
-    n_targets, target_pos, target_sigma, mu, cov, detected_now, detected, lost_now, ever_detected,
+    Public (docs/architecture.md): ``step, pose, velocity, frozen, collided, known, visits, fov_rays,
+    fov_mask, n_targets, target_pos, target_sigma, mu, cov, detected_now, detected, lost_now, ever_detected,
     last_detection_step``. Experts and the dataset builder must never read ``target_pos`` or
     ``target_sigma`` (ground truth).
 

@@ -48,7 +48,8 @@ def sample_spawn(
     robot_xy: np.ndarray | None = None,
     robot_th: float | None = None,
 ) -> Spawn:
-    """Reference protocol (spec 1.4): robot cell, heading, n, rejection-sampled target cells, headings.
+    """The released evaluation's spawn protocol: robot cell, heading, n, rejection-sampled target cells,
+    headings.
 
     The robot and the targets spawn in the region the agent's footprint can travel
     (``OccupancyMap.traversable_region``), never in a pocket it cannot leave; with clearances of 8 and

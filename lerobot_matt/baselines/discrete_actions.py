@@ -2,7 +2,7 @@
 
 Sixteen displacement commands ``(vx, vy)`` with both components in ``{-10, -5, 5, 10}`` px; there is no
 "stay" action (as in the reference). The env's action is the displacement as a fraction of
-``AgentParams.max_step`` (``Box(-1, 1)``, docs/CONTRACT.md), so an index maps to ``ACTION_TABLE[i] /
+``AgentParams.max_step`` (``Box(-1, 1)``, docs/env.md), so an index maps to ``ACTION_TABLE[i] /
 max_step``. The wrapper only translates the index: the reward is the env's own
 ``-0.1 * sum_{j in I^(D)} log det Sigma_j``, passed through untouched.
 """

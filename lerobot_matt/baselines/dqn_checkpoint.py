@@ -7,9 +7,9 @@ A checkpoint is a directory::
                                "config", "training"}
 
 ``load_dqn_policy(DIR or DIR/model.zip)`` returns a :class:`DqnPolicy` whose ``act(obs)`` maps one raw
-env observation to a ``(2,) float32`` env action (fraction of max_step, docs/CONTRACT.md), greedily
+env observation to a ``(2,) float32`` env action (fraction of max_step, docs/env.md), greedily
 (argmax Q, no exploration); its
-``reset(seed)`` / ``act(obs, env)`` also satisfy ``lerobot_matt.evaluation.methods.Method``.
+``reset(seed)`` / ``act(obs, env)`` also satisfy ``lerobot_matt.evaluation.method_protocol.Method``.
 ``read_checkpoint(path)`` validates a checkpoint without loading torch or SB3 (for early input checks).
 """
 

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any
+
+from lerobot_matt.envs.world import validation as check
 
 _PRESETS = ("reference", "paper")
 _COLLISION_MODES = ("block", "freeze", "terminate")
@@ -57,7 +58,9 @@ class DqnConfig:
     def __post_init__(self) -> None:
         if not self.maps or not all(isinstance(m, str) and m for m in self.maps):
             raise ValueError(f"DqnConfig.maps must be a non-empty tuple of map specs, got {self.maps!r}")
-        for name in (
+        check.each_field(
+            self,
+            check.positive_int,
             "timesteps",
             "max_episode_steps",
             "ego_pool",
@@ -69,40 +72,28 @@ class DqnConfig:
             "train_freq",
             "gradient_steps",
             "target_update_interval",
-        ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-                raise ValueError(f"DqnConfig.{name} must be a positive int, got {value!r}")
-        if isinstance(self.learning_starts, bool) or not isinstance(self.learning_starts, int):
-            raise ValueError(f"DqnConfig.learning_starts must be an int, got {self.learning_starts!r}")
-        if self.learning_starts < 0:
-            raise ValueError(f"DqnConfig.learning_starts must be >= 0, got {self.learning_starts!r}")
-        if self.env_preset not in _PRESETS:
-            raise ValueError(f"DqnConfig.env_preset must be one of {_PRESETS}, got {self.env_preset!r}")
-        if self.collision_mode not in _COLLISION_MODES:
-            raise ValueError(
-                f"DqnConfig.collision_mode must be one of {_COLLISION_MODES}, got {self.collision_mode!r}"
-            )
-        if not self.net_arch or any(
-            isinstance(h, bool) or not isinstance(h, int) or h <= 0 for h in self.net_arch
-        ):
-            raise ValueError(f"DqnConfig.net_arch must be positive ints, got {self.net_arch!r}")
+        )
+        check.int_at_least("DqnConfig", "learning_starts", self.learning_starts, 0)
+        check.one_of("DqnConfig", "env_preset", self.env_preset, _PRESETS)
+        check.one_of("DqnConfig", "collision_mode", self.collision_mode, _COLLISION_MODES)
+        if not self.net_arch:
+            raise ValueError(f"DqnConfig.net_arch must hold at least one layer, got {self.net_arch!r}")
+        for hidden in self.net_arch:
+            check.positive_int("DqnConfig", "net_arch", hidden)
         if self.target_dim % 4 != 0:
             raise ValueError(
                 f"DqnConfig.target_dim must be divisible by 4 (attention heads), got {self.target_dim}"
             )
-        if not (isinstance(self.collision_penalty, int | float) and 0.0 <= self.collision_penalty < math.inf):
-            raise ValueError(
-                f"DqnConfig.collision_penalty must be finite and >= 0, got {self.collision_penalty!r}"
-            )
-        for name in ("learning_rate", "max_grad_norm"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"DqnConfig.{name} must be a finite number > 0, got {value!r}")
-        for name in ("gamma", "exploration_fraction", "exploration_initial_eps", "exploration_final_eps"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
-                raise ValueError(f"DqnConfig.{name} must be in [0, 1], got {value!r}")
+        check.non_negative("DqnConfig", "collision_penalty", self.collision_penalty)
+        check.each_field(self, check.positive, "learning_rate", "max_grad_norm")
+        check.each_field(
+            self,
+            check.probability,
+            "gamma",
+            "exploration_fraction",
+            "exploration_initial_eps",
+            "exploration_final_eps",
+        )
 
     def to_dict(self) -> dict[str, Any]:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}

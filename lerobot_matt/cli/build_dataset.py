@@ -9,8 +9,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from lerobot_matt.cli.config_defaults import add_field_option, config_kwargs, field_default
 from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
-from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.dataset_builders.config import SOURCES, BuildConfig
 from lerobot_matt.dataset_builders.dagger import DaggerConfig
 from lerobot_matt.dataset_builders.perturbation import PerturbationConfig
 
@@ -46,16 +47,19 @@ def register(subparsers: Any) -> None:
         type=map_spec_arg,
         help=f"{MAP_HELP}; procedural mixes tight and roomy plans (episodes cycle through the maps)",
     )
+    experts = field_default(BuildConfig, "experts")
     p.add_argument(
         "--experts",
         type=_experts,
-        default=("frontier", "uncertainty", "time"),
-        help="comma-separated expert names (default: frontier,uncertainty,time)",
+        default=experts,
+        help=f"comma-separated expert names (default: {','.join(experts)})",
     )
     p.add_argument("--episodes", type=int, required=True, help="number of episodes")
-    p.add_argument("--max-steps", type=int, default=1000, help="steps per episode (default 1000)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    p.add_argument("--seed", type=int, default=0, help="root seed of the episode plan (default 0)")
+    add_field_option(p, "--max-steps", BuildConfig, "steps per episode (default %(default)s)", type=int)
+    add_field_option(p, "--workers", BuildConfig, "worker processes (default %(default)s)", type=int)
+    add_field_option(
+        p, "--seed", BuildConfig, "root seed of the episode plan (default %(default)s)", type=int
+    )
     p.add_argument("--resume", action="store_true", help="continue an interrupted build in --root")
     p.add_argument(
         "--shard",
@@ -67,29 +71,37 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--push-to-hub", action="store_true", help="push the finished dataset to the Hub")
     p.add_argument("--private", action="store_true", help="with --push-to-hub: create a private repository")
-    p.add_argument("--checkpoint-every", type=int, default=20, help="episodes between commits (default 20)")
-    p.add_argument("--source", choices=("env", "synthetic"), default="env", help=argparse.SUPPRESS)
-    p.add_argument(
+    add_field_option(
+        p, "--checkpoint-every", BuildConfig, "episodes between commits (default %(default)s)", type=int
+    )
+    add_field_option(p, "--source", BuildConfig, argparse.SUPPRESS, choices=SOURCES)
+    add_field_option(
+        p,
         "--env-kwargs",
+        BuildConfig,
+        'JSON object of extra gymnasium.make arguments, e.g. \'{"preset": "reference"}\'',
         type=json.loads,
-        default={},
-        help='JSON object of extra gymnasium.make arguments, e.g. \'{"preset": "reference"}\'',
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _perturbation_arguments(p)
     dagger = p.add_argument_group(
         "DAgger data (a trained policy drives, the experts label every state it visits; docs/policy.md)"
     )
-    dagger.add_argument(
+    add_field_option(
+        dagger,
         "--dagger-policy",
-        default=None,
-        help="pretrained_model folder of the matt_diff / matt_bc policy that drives",
+        DaggerConfig,
+        "pretrained_model folder of the matt_diff / matt_bc policy that drives",
+        field="policy",
     )
-    dagger.add_argument(
+    add_field_option(
+        dagger,
         "--dagger-expert-mix",
+        DaggerConfig,
+        "probability per step that the expert's action is executed instead (DAgger beta; "
+        "default %(default)s)",
+        field="expert_mix",
         type=float,
-        default=0.0,
-        help="probability per step that the expert's action is executed instead (DAgger beta; default 0)",
     )
     p.set_defaults(func=run)
 
@@ -128,22 +140,14 @@ def perturbation_from_args(args: argparse.Namespace) -> PerturbationConfig:
 
 def config_from_args(args: argparse.Namespace) -> BuildConfig:
     """The BuildConfig of parsed ``build-dataset`` arguments (ValueError names a bad field)."""
+    # Every option whose dest is a BuildConfig field (--repo-id, --max-steps, --shard, ...) passes as is.
     return BuildConfig(
-        repo_id=args.repo_id,
-        root=args.root,
-        maps=tuple(args.maps),
-        experts=args.experts,
-        episodes=args.episodes,
-        max_steps=args.max_steps,
-        workers=args.workers,
-        seed=args.seed,
-        resume=args.resume,
-        checkpoint_every=args.checkpoint_every,
-        source=args.source,
-        env_kwargs=args.env_kwargs,
-        perturbation=perturbation_from_args(args),
-        dagger=DaggerConfig(policy=args.dagger_policy, expert_mix=args.dagger_expert_mix),
-        shard=args.shard,
+        **config_kwargs(
+            args,
+            BuildConfig,
+            perturbation=perturbation_from_args(args),
+            dagger=DaggerConfig(policy=args.dagger_policy, expert_mix=args.dagger_expert_mix),
+        )
     )
 
 

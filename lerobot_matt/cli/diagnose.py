@@ -24,6 +24,9 @@ def _indices(text: str) -> list[int]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from lerobot_matt.cli.config_defaults import add_field_option
+    from lerobot_matt.dataset_builders.config import BuildConfig
+
     parser = subparsers.add_parser(
         "diagnose",
         help="policy vs expert labels on a dataset's episodes (open / closed loop, by wall distance)",
@@ -32,7 +35,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--policy", required=True, type=Path, help="matt_diff / matt_bc checkpoint")
     parser.add_argument("--root", required=True, type=Path, help="dataset folder (build-dataset --root)")
     parser.add_argument("--episodes", required=True, type=_indices, help="episode indices, e.g. 0-2,7")
-    parser.add_argument("--max-steps", type=int, default=1000, help="closed-loop steps per episode")
+    add_field_option(
+        parser,
+        "--max-steps",
+        BuildConfig,
+        "closed-loop steps per episode, at most the recorded length (default %(default)s, as build-dataset)",
+        type=int,
+    )
     parser.add_argument("--no-open-loop", action="store_true", help="skip the open-loop check")
     parser.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop replay")
     parser.add_argument(

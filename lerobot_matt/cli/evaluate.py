@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
+from lerobot_matt.cli.output import print_evaluation_report
 
 if TYPE_CHECKING:
     from lerobot_matt.evaluation.config import EvaluateConfig
@@ -21,6 +21,8 @@ EXAMPLE = (
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from lerobot_matt.cli.config_defaults import add_field_option
+    from lerobot_matt.evaluation.config import PROTOCOLS, EvaluateConfig
     from lerobot_matt.evaluation.methods import method_kinds
 
     kinds = method_kinds()
@@ -43,18 +45,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--seeds", default=None, help="e.g. 57-76 or 1,2,3 (default: 57.. for --episodes)")
     parser.add_argument("--episodes", type=int, default=None, help="number of episodes (default: all seeds)")
-    parser.add_argument("--protocol", choices=("reference", "paper"), default="reference")
-    parser.add_argument("--max-steps", type=int, default=1000, help="env steps per episode (default 1000)")
-    parser.add_argument("--workers", type=int, default=1, help="parallel worker processes (default 1)")
-    parser.add_argument("--out", type=Path, default=Path("outputs/evaluate"), help="output directory")
-    parser.add_argument("--plot-episode", type=int, default=0, help="episode index drawn in the figures")
-    parser.add_argument("--snapshots", type=int, default=4, help="trajectory snapshots per method")
-    parser.add_argument("--device", default="cpu", help="torch device of the learned policies")
+
+    options: tuple[tuple[str, str, str, dict[str, object]], ...] = (
+        ("--protocol", "protocol", "evaluation protocol", {"choices": PROTOCOLS}),
+        ("--max-steps", "max_steps", "env steps per episode", {"type": int}),
+        ("--workers", "workers", "parallel worker processes", {"type": int}),
+        ("--out", "out_dir", "output directory", {"type": Path}),
+        ("--plot-episode", "plot_episode", "episode index drawn in the figures", {"type": int}),
+        ("--snapshots", "n_snapshots", "trajectory snapshots per method", {"type": int}),
+        ("--device", "device", "torch device of the learned policies", {}),
+    )
+    for flag, name, text, kwargs in options:
+        add_field_option(parser, flag, EvaluateConfig, f"{text} (default %(default)s)", field=name, **kwargs)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
 
 
 def build_config(args: argparse.Namespace) -> EvaluateConfig:
+    from lerobot_matt.envs.presets import REFERENCE_EVAL_SEEDS
     from lerobot_matt.evaluation.config import (
         EvaluateConfig,
         EvaluationInputError,
@@ -71,10 +79,12 @@ def build_config(args: argparse.Namespace) -> EvaluateConfig:
                 )
             seeds = seeds[: args.episodes]
     else:
-        n = 20 if args.episodes is None else args.episodes
+        # The released evaluation's seeds, extended past its last one when --episodes asks for more.
+        n = len(REFERENCE_EVAL_SEEDS) if args.episodes is None else args.episodes
         if n < 1:
             raise EvaluationInputError(f"--episodes must be >= 1, got {n}")
-        seeds = tuple(range(57, 57 + n))
+        first = REFERENCE_EVAL_SEEDS[0]
+        seeds = tuple(range(first, first + n))
     return EvaluateConfig(
         map_spec=args.map,
         methods=parse_methods(args.methods),
@@ -92,16 +102,6 @@ def build_config(args: argparse.Namespace) -> EvaluateConfig:
 
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
-    from lerobot_matt.evaluation.config import EvaluationInputError
     from lerobot_matt.evaluation.runner import evaluate
 
-    try:
-        cfg = build_config(args)
-        out = evaluate(cfg)
-    except EvaluationInputError as exc:
-        print(f"lerobot-matt evaluate: error: {exc}", file=sys.stderr)
-        return 2
-    print((cfg.out_dir / "results.md").read_text(encoding="utf-8"))
-    for name, path in out.files.items():
-        print(f"{name}: {path}")
-    return 0
+    return print_evaluation_report("evaluate", args.out, lambda: evaluate(build_config(args)))

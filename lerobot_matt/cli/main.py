@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import sys
 from collections.abc import Sequence
 
@@ -40,9 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     perf = sub.add_parser("perf", help="benchmarks (print JSON with --json)")
     perf_sub = perf.add_subparsers(dest="perf_command", required=True)
     for module_name, kind in _SUBCOMMANDS:
-        if importlib.util.find_spec(module_name) is None:
-            continue
-        module = importlib.import_module(module_name)
+        module = importlib.import_module(module_name)  # every subcommand ships: a missing one is an error
         module.register(sub if kind == "top" else perf_sub)
     return parser
 

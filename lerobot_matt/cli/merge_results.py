@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
+
+from lerobot_matt.cli.output import print_evaluation_report
 
 
 def register(subparsers: Any) -> None:
@@ -20,15 +21,6 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_matt.evaluation.config import EvaluationInputError
-    from lerobot_matt.evaluation.merge import merge_runs
+    from lerobot_matt.evaluation.merge_results import merge_runs
 
-    try:
-        out = merge_runs(args.runs, args.out)
-    except EvaluationInputError as exc:
-        print(f"lerobot-matt merge-results: error: {exc}", file=sys.stderr)
-        return 2
-    print((args.out / "results.md").read_text(encoding="utf-8"))
-    for name, path in out.files.items():
-        print(f"{name}: {path}")
-    return 0
+    return print_evaluation_report("merge-results", args.out, lambda: merge_runs(args.runs, args.out))

@@ -9,10 +9,16 @@ import resource
 import shutil
 import statistics
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from lerobot_matt.cli.config_defaults import add_field_option, field_default
 from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
+from lerobot_matt.cli.output import print_result
+
+if TYPE_CHECKING:
+    from lerobot_matt.dataset_builders.config import BuildConfig
 
 
 def _cpu(usage: resource.struct_rusage) -> float:
@@ -24,6 +30,8 @@ def _ints(value: str) -> list[int]:
 
 
 def register(subparsers: Any) -> None:
+    from lerobot_matt.dataset_builders.config import SOURCES, BuildConfig
+
     p = subparsers.add_parser(
         "build", help="dataset build throughput (frames/s per worker) and size per frame"
     )
@@ -37,12 +45,14 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--maps", nargs="+", type=map_spec_arg, default=["procedural"], help=f"{MAP_HELP}; default procedural"
     )
-    p.add_argument("--experts", default="frontier,uncertainty,time")
-    p.add_argument("--source", choices=("env", "synthetic"), default="env")
+    p.add_argument(
+        "--experts", default=",".join(field_default(BuildConfig, "experts")), help="(default %(default)s)"
+    )
+    add_field_option(p, "--source", BuildConfig, "episode source (default %(default)s)", choices=SOURCES)
     p.add_argument(
         "--repeats", type=int, default=3, help="runs per worker count; median reported (default 3)"
     )
-    p.add_argument("--seed", type=int, default=0)
+    add_field_option(p, "--seed", BuildConfig, "root seed (default %(default)s)", type=int)
     p.add_argument("--cores", type=int, default=os.cpu_count() or 1, help="cores for the CPU-bound ceiling")
     p.add_argument(
         "--compare-storage",
@@ -53,28 +63,33 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def measure(args: argparse.Namespace) -> dict[str, Any]:
-    from lerobot_matt.dataset_builders.builder import build_dataset
+def _config(args: argparse.Namespace, repo_id: str, root: Path, workers: int, seed: int) -> BuildConfig:
+    """The build of one measurement: ``--episodes-per-worker`` episodes for each of ``workers``."""
     from lerobot_matt.dataset_builders.config import BuildConfig
 
-    experts = tuple(e for e in args.experts.split(",") if e)
+    return BuildConfig(
+        repo_id=repo_id,
+        root=root,
+        maps=tuple(args.maps),
+        experts=tuple(e for e in args.experts.split(",") if e),
+        episodes=args.episodes_per_worker * workers,
+        max_steps=args.max_steps,
+        workers=workers,
+        seed=seed,
+        source=args.source,
+    )
+
+
+def measure(args: argparse.Namespace) -> dict[str, Any]:
+    from lerobot_matt.dataset_builders.builder import build_dataset
+
     runs: dict[int, list[dict[str, float]]] = {w: [] for w in args.workers}
     scratch = Path(tempfile.mkdtemp(prefix="matt_perf_build_"))
     try:
         for rep in range(args.repeats):
             for workers in args.workers:  # interleaved: every worker count sees the same machine load
                 root = scratch / f"w{workers}_r{rep}"
-                config = BuildConfig(
-                    repo_id="perf/build",
-                    root=root,
-                    maps=tuple(args.maps),
-                    experts=experts,
-                    episodes=args.episodes_per_worker * workers,
-                    max_steps=args.max_steps,
-                    workers=workers,
-                    seed=args.seed + rep,
-                    source=args.source,
-                )
+                config = _config(args, "perf/build", root, workers=workers, seed=args.seed + rep)
                 self_before = resource.getrusage(resource.RUSAGE_SELF)
                 children_before = resource.getrusage(resource.RUSAGE_CHILDREN)
                 summary = build_dataset(config, progress=False)
@@ -126,26 +141,15 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def compare_storage(args: argparse.Namespace) -> dict[str, Any]:
-    from lerobot_matt.dataset_builders.config import BuildConfig
+    from lerobot_matt.dataset_builders.episode_source import ExpertEpisodeSource
     from lerobot_matt.dataset_builders.plan import make_plan
-    from lerobot_matt.dataset_builders.rollout import RolloutSource
     from lerobot_matt.dataset_builders.storage_compare import compare
     from lerobot_matt.dataset_builders.synthetic import synthetic_episode
 
-    experts = tuple(e for e in args.experts.split(",") if e)
-    config = BuildConfig(
-        repo_id="perf/storage",
-        root=Path(tempfile.gettempdir()) / "unused",
-        maps=tuple(args.maps),
-        experts=experts,
-        episodes=args.episodes_per_worker,
-        max_steps=args.max_steps,
-        seed=args.seed,
-        source=args.source,
-    )
+    config = _config(args, "perf/storage", Path(tempfile.gettempdir()) / "unused", workers=1, seed=args.seed)
     plan = make_plan(config)
     if args.source == "env":
-        source = RolloutSource(config)
+        source = ExpertEpisodeSource(config)
         records = [source.generate(spec) for spec in plan]
     else:
         records = [synthetic_episode(spec, 6) for spec in plan]
@@ -158,17 +162,18 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(result, indent=2))
         return 0
     result = measure(args)
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        for workers, row in result["workers"].items():
-            print(
-                f"{workers} worker(s): {row['frames_per_s']:.0f} frames/s "
-                f"({row['frames_per_s_per_worker']:.0f} per worker), "
-                f"{row['bytes_per_frame'] / 1e3:.2f} KB/frame; CPU ms/frame: worker "
-                f"{row['worker_cpu_ms_per_frame']:.2f}, writer {row['writer_cpu_ms_per_frame']:.2f}; "
-                f"CPU-bound ceiling {row['cpu_bound_frames_per_s']:.0f} frames/s"
-            )
-        for workers, ratio in result.get("scaling", {}).items():
-            print(f"scaling 1 -> {workers} workers: x{ratio:.2f}")
+    print_result(result, args.json, lambda: _lines(result))
     return 0
+
+
+def _lines(result: dict[str, Any]) -> Iterator[str]:
+    for workers, row in result["workers"].items():
+        yield (
+            f"{workers} worker(s): {row['frames_per_s']:.0f} frames/s "
+            f"({row['frames_per_s_per_worker']:.0f} per worker), "
+            f"{row['bytes_per_frame'] / 1e3:.2f} KB/frame; CPU ms/frame: worker "
+            f"{row['worker_cpu_ms_per_frame']:.2f}, writer {row['writer_cpu_ms_per_frame']:.2f}; "
+            f"CPU-bound ceiling {row['cpu_bound_frames_per_s']:.0f} frames/s"
+        )
+    for workers, ratio in result.get("scaling", {}).items():
+        yield f"scaling 1 -> {workers} workers: x{ratio:.2f}"

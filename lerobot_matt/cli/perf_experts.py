@@ -11,21 +11,22 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 from collections import Counter
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
 from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
+from lerobot_matt.cli.output import print_result
 
 
 def _env_factory(backend: str, map_spec: str, preset: str, steps: int) -> Any:
     """The gym env (``block`` collisions: a rejected move is counted, the episode goes on) or the
     bare world functions with the same preset."""
-    from lerobot_matt.dataset_builders.experts.rollout import WorldEnv
+    from lerobot_matt.dataset_builders.experts.expert_episode import WorldEnv
     from lerobot_matt.envs.world import load_map
 
     if backend in ("auto", "env"):
@@ -42,7 +43,7 @@ def _env_factory(backend: str, map_spec: str, preset: str, steps: int) -> Any:
                 max_episode_steps=steps,
                 disable_env_checker=True,
             )
-        except Exception as e:  # a partial checkout may lack the env
+        except Exception as e:  # --backend auto: the world functions instead, saying why
             if backend == "env":
                 raise
             print(
@@ -113,7 +114,7 @@ def _label(name: str, param_set: str) -> str:
 def _episode(job: tuple[str, str, str, int, int, str, str]) -> Any:
     """One episode; env and expert are cached per process (the expert builds its OMPL objects lazily)."""
     from lerobot_matt.dataset_builders.experts import ExpertParams, make_expert
-    from lerobot_matt.dataset_builders.experts.rollout import run_episode
+    from lerobot_matt.dataset_builders.experts.expert_episode import run_expert_episode
 
     map_spec, name, param_set, seed, steps, preset, backend = job
     key = (map_spec, name, param_set, preset, backend, steps)
@@ -121,7 +122,7 @@ def _episode(job: tuple[str, str, str, int, int, str, str]) -> Any:
         params = ExpertParams.legacy() if param_set == "legacy" else ExpertParams()
         _WORKER_CACHE[key] = (_env_factory(backend, map_spec, preset, steps), make_expert(name, params))
     env, expert = _WORKER_CACHE[key]
-    return run_episode(expert, env, seed, steps, map_name=map_spec)
+    return run_expert_episode(expert, env, seed, steps, map_name=map_spec)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -190,20 +191,21 @@ def run(args: argparse.Namespace) -> int:
         result["experts"][_label(n, ps)] = summarise(
             [s for s, j in zip(stats, jobs, strict=True) if j[1:3] == (n, ps)]
         )
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        for name, s in result["experts"].items():
-            print(
-                f"{name:12s} cov {s['coverage_mean']:.3f} (min {s['coverage_min']:.3f})  "
-                f"vis80 {s['visible_80_mean']:.3f}  redet20 {s['redetections_20']}  "
-                f"logdet {s['mean_sum_logdet']:.2f}  track {s['track_fraction']:.2f}  "
-                f"coll {s['collisions']}  dec {s['decision_ms_median']:.2f} ms "
-                f"(cpu {s['decision_cpu_ms_median']:.2f})  "
-                f"rrt med {s['rrt_ms_median']:.2f} p95 {s['rrt_ms_p95']:.2f} ms  "
-                f"episode {s['episode_s_median']:.2f} s (cpu {s['episode_cpu_s_median']:.2f})"
-            )
+    print_result(result, args.json, lambda: _lines(result))
     return 0
+
+
+def _lines(result: dict[str, Any]) -> Iterator[str]:
+    for name, s in result["experts"].items():
+        yield (
+            f"{name:12s} cov {s['coverage_mean']:.3f} (min {s['coverage_min']:.3f})  "
+            f"vis80 {s['visible_80_mean']:.3f}  redet20 {s['redetections_20']}  "
+            f"logdet {s['mean_sum_logdet']:.2f}  track {s['track_fraction']:.2f}  "
+            f"coll {s['collisions']}  dec {s['decision_ms_median']:.2f} ms "
+            f"(cpu {s['decision_cpu_ms_median']:.2f})  "
+            f"rrt med {s['rrt_ms_median']:.2f} p95 {s['rrt_ms_p95']:.2f} ms  "
+            f"episode {s['episode_s_median']:.2f} s (cpu {s['episode_cpu_s_median']:.2f})"
+        )
 
 
 def register(subparsers: Any) -> None:

@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
 
 from lerobot_matt.baselines.dqn_config import DqnConfig
+from lerobot_matt.cli.config_defaults import add_field_option, config_kwargs
 from lerobot_matt.cli.map_arg import MAP_HELP, map_spec_arg
-
-_DEFAULTS = DqnConfig(maps=("procedural",), timesteps=1)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -33,32 +31,49 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     p.add_argument("--timesteps", type=int, required=True, help="env steps in total (over all maps)")
     p.add_argument("--out", required=True, help="output directory (must not hold a checkpoint yet)")
-    p.add_argument("--seed", type=int, default=_DEFAULTS.seed)
-    p.add_argument(
-        "--preset", default=_DEFAULTS.env_preset, choices=("paper", "reference"), help="env preset"
+    add_field_option(p, "--seed", DqnConfig, "default %(default)s", type=int)
+    add_field_option(
+        p,
+        "--preset",
+        DqnConfig,
+        "env preset (default %(default)s)",
+        field="env_preset",
+        dest="env_preset",
+        choices=("paper", "reference"),
     )
-    p.add_argument(
+    add_field_option(
+        p,
         "--collision-mode",
-        default=_DEFAULTS.collision_mode,
+        DqnConfig,
+        "collision handling while training (default: %(default)s, see the README, Baselines)",
         choices=("block", "freeze", "terminate"),
-        help="collision handling while training (default: block, see the README, Baselines)",
     )
-    p.add_argument(
+    add_field_option(
+        p,
         "--collision-penalty",
+        DqnConfig,
+        "subtracted from the reward on steps that hit a wall (default %(default)s: the paper's reward)",
         type=float,
-        default=_DEFAULTS.collision_penalty,
-        help="subtracted from the reward on steps that hit a wall (default 0: the paper's reward)",
     )
-    p.add_argument("--max-episode-steps", type=int, default=_DEFAULTS.max_episode_steps)
-    p.add_argument("--buffer-size", type=int, default=_DEFAULTS.buffer_size)
-    p.add_argument("--learning-starts", type=int, default=_DEFAULTS.learning_starts)
-    p.add_argument("--learning-rate", type=float, default=_DEFAULTS.learning_rate)
-    p.add_argument("--batch-size", type=int, default=_DEFAULTS.batch_size)
-    p.add_argument("--exploration-fraction", type=float, default=_DEFAULTS.exploration_fraction)
-    p.add_argument("--target-update-interval", type=int, default=_DEFAULTS.target_update_interval)
+    for flag, kind in (
+        ("--max-episode-steps", int),
+        ("--buffer-size", int),
+        ("--learning-starts", int),
+        ("--learning-rate", float),
+        ("--batch-size", int),
+        ("--exploration-fraction", float),
+        ("--target-update-interval", int),
+    ):
+        add_field_option(p, flag, DqnConfig, "default %(default)s", type=kind)
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
+
+
+def config_from_args(args: argparse.Namespace) -> DqnConfig:
+    """The DqnConfig of parsed ``train-dqn`` arguments (ValueError names a bad field)."""
+    # Every option whose dest is a DqnConfig field (--timesteps, --preset -> env_preset, ...) passes as is.
+    return DqnConfig(**config_kwargs(args, DqnConfig, maps=tuple(args.maps)))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,22 +83,7 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_matt.baselines.dqn_training import train_dqn
 
     torch.set_num_threads(args.threads)
-    config = dataclasses.replace(
-        _DEFAULTS,
-        maps=tuple(args.maps),
-        timesteps=args.timesteps,
-        seed=args.seed,
-        env_preset=args.preset,
-        collision_mode=args.collision_mode,
-        collision_penalty=args.collision_penalty,
-        max_episode_steps=args.max_episode_steps,
-        buffer_size=args.buffer_size,
-        learning_starts=args.learning_starts,
-        learning_rate=args.learning_rate,
-        batch_size=args.batch_size,
-        exploration_fraction=args.exploration_fraction,
-        target_update_interval=args.target_update_interval,
-    )
+    config = config_from_args(args)
     try:
         result = train_dqn(config, args.out, progress=not args.no_progress)
     except KeyboardInterrupt:

@@ -11,7 +11,8 @@ from lerobot_matt.evaluation.config import (
     parse_methods,
     parse_seeds,
 )
-from lerobot_matt.evaluation.methods import Method, MethodKind, method_kinds, register_method_kind
+from lerobot_matt.evaluation.method_protocol import Method
+from lerobot_matt.evaluation.methods import MethodKind, method_kinds, register_method_kind
 
 __all__ = [
     "EvaluateConfig",

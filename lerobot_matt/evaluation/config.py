@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from lerobot_matt.envs.presets import REFERENCE_EPISODE_STEPS
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.envs.world.map_spec import parse_map_spec
 
 Protocol = Literal["reference", "paper"]
@@ -67,7 +69,7 @@ class EvaluateConfig:
     methods: tuple[MethodSpec, ...]
     seeds: tuple[int, ...]
     protocol: Protocol = "reference"
-    max_steps: int = 1000
+    max_steps: int = REFERENCE_EPISODE_STEPS
     workers: int = 1
     out_dir: Path = field(default_factory=lambda: Path("outputs/evaluate"))
     plot_episode: int = 0
@@ -93,14 +95,11 @@ class EvaluateConfig:
             raise EvaluationInputError(f"EvaluateConfig.seeds has duplicates: {self.seeds}")
         if any(s < 0 for s in self.seeds):
             raise EvaluationInputError(f"EvaluateConfig.seeds must be >= 0, got {self.seeds}")
-        if self.protocol not in PROTOCOLS:
-            raise EvaluationInputError(
-                f"EvaluateConfig.protocol must be one of {PROTOCOLS}, got {self.protocol!r}"
-            )
-        for name in ("max_steps", "workers", "n_snapshots"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise EvaluationInputError(f"EvaluateConfig.{name} must be an int >= 1, got {value!r}")
+        try:
+            check.one_of("EvaluateConfig", "protocol", self.protocol, PROTOCOLS)
+            check.each_field(self, check.positive_int, "max_steps", "workers", "n_snapshots")
+        except ValueError as exc:
+            raise EvaluationInputError(str(exc)) from None
         if not 0 <= self.plot_episode < len(self.seeds):
             raise EvaluationInputError(
                 f"EvaluateConfig.plot_episode must index the {len(self.seeds)} seeds, "

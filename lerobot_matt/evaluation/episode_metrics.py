@@ -1,4 +1,4 @@
-"""From an ``EpisodeRecord`` to the numbers we report: the paper's metrics in both aggregations, plus
+"""From an ``EvaluationRecord`` to the numbers we report: the paper's metrics in both aggregations, plus
 the behaviour metrics that actually separate methods (detection, exploration, collisions, motion)."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lerobot_matt.envs.world import metrics as M
-from lerobot_matt.evaluation.record import EpisodeRecord, Snapshot
+from lerobot_matt.evaluation.evaluation_record import EvaluationRecord, Snapshot
 
 # Scalar per-episode metrics, in report order: key -> (short column header, description).
 BEHAVIOUR_METRICS: dict[str, tuple[str, str]] = {
@@ -61,7 +61,7 @@ def _first_true(flags: np.ndarray) -> float:
     return float(idx[0]) if idx.size else math.nan
 
 
-def behaviour_metrics(record: EpisodeRecord) -> dict[str, float]:
+def behaviour_metrics(record: EvaluationRecord) -> dict[str, float]:
     """Detection / exploration / collision / motion scalars of one episode (NaN where undefined)."""
     exists = record.exists
     n_target_time = int(exists.sum())
@@ -87,7 +87,9 @@ def behaviour_metrics(record: EpisodeRecord) -> dict[str, float]:
     }
 
 
-def evaluate_record(record: EpisodeRecord, sigma_bar_px: float, cov_cap_px: float = 250.0) -> EpisodeResult:
+def evaluate_record(
+    record: EvaluationRecord, sigma_bar_px: float, cov_cap_px: float = 250.0
+) -> EpisodeResult:
     """Compute every reported number of one episode.
 
     ``sigma_bar_px`` is the paper's undetected covariance Sigma_bar = sigma_bar_px^2 I; ``cov_cap_px`` the

@@ -1,31 +1,25 @@
 """Method adapters and their registry.
 
-Every evaluated method is a ``Method``: ``reset(seed)`` at the start of an episode (after ``env.reset``)
-and ``act(obs, env) -> (2,) float32 action`` each step. A ``MethodKind`` says how to check a spec in the
-main process (before any episode runs, so bad input fails early and names the culprit) and how to build
-the adapter inside a worker. Plug a new kind in with ``register_method_kind``; the built-in kinds are
-registered at the bottom of this module and import their heavy dependencies only when built.
+Every evaluated method is a ``Method`` (``method_protocol.py``): ``reset(seed)`` at the start of an
+episode (after ``env.reset``) and ``act(obs, env) -> (2,) float32 action`` each step. A ``MethodKind``
+says how to check a spec in the main process (before any episode runs, so bad input fails early and
+names the culprit) and how to build the adapter inside a worker. Plug a new kind in with
+``register_method_kind``; the built-in kinds are registered at the bottom of this module and import
+their heavy dependencies only when built.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from lerobot_matt.evaluation.config import EvaluationInputError, MethodSpec
-
-
-@runtime_checkable
-class Method(Protocol):
-    """What the rollout loop calls."""
-
-    def reset(self, seed: int) -> None: ...
-
-    def act(self, obs: dict[str, np.ndarray], env: gym.Env) -> np.ndarray: ...
+from lerobot_matt.evaluation.method_protocol import Method
+from lerobot_matt.evaluation.safety import SafetyShield
 
 
 @dataclass(frozen=True)
@@ -164,8 +158,6 @@ def _shielded_kind(
     learned = _learned_kind(base, description, overrides)
 
     def build(spec: MethodSpec, device: str) -> Method:
-        from lerobot_matt.evaluation.safety import SafetyShield
-
         return SafetyShield(learned.build(spec, device))
 
     return MethodKind(

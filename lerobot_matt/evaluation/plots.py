@@ -20,7 +20,7 @@ from matplotlib.patches import Ellipse
 
 from lerobot_matt.envs.world import OccupancyMap
 from lerobot_matt.evaluation.episode_metrics import EpisodeResult
-from lerobot_matt.evaluation.record import Snapshot
+from lerobot_matt.evaluation.evaluation_record import Snapshot
 
 _OBSTACLE = np.array([0.25, 0.25, 0.25])
 _FREE = np.array([1.0, 1.0, 1.0])

@@ -13,7 +13,7 @@ from typing import Any, cast
 from lerobot_matt.evaluation.archive import save_archive
 from lerobot_matt.evaluation.env_factory import make_eval_env
 from lerobot_matt.evaluation.episode_metrics import EpisodeResult
-from lerobot_matt.evaluation.summary import MethodSummary, summarize_method
+from lerobot_matt.evaluation.method_summary import MethodSummary, summarize_method
 from lerobot_matt.evaluation.writers import write_results
 
 

@@ -20,6 +20,8 @@ from tqdm import tqdm
 from lerobot_matt.evaluation.config import EvaluateConfig, EvaluationInputError, MethodSpec
 from lerobot_matt.evaluation.env_factory import make_eval_env
 from lerobot_matt.evaluation.episode_metrics import EpisodeResult, evaluate_record
+from lerobot_matt.evaluation.evaluation_episode import run_evaluation_episode
+from lerobot_matt.evaluation.method_summary import MethodSummary
 from lerobot_matt.evaluation.methods import (
     BUILTIN_KINDS,
     Method,
@@ -29,8 +31,6 @@ from lerobot_matt.evaluation.methods import (
     validate_spec,
 )
 from lerobot_matt.evaluation.report import write_report
-from lerobot_matt.evaluation.rollout import run_episode
-from lerobot_matt.evaluation.summary import MethodSummary
 
 logger = logging.getLogger(__name__)
 
@@ -94,7 +94,7 @@ class _Worker:
         kind = get_method_kind(task.spec.kind)
         if task.spec not in self.methods:
             self.methods[task.spec] = kind.build(task.spec, self.cfg.device)
-        record = run_episode(
+        record = run_evaluation_episode(
             self.env,
             self.methods[task.spec],
             method_name=task.spec.label,

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from lerobot_matt.envs.world.agent import step_agent
-from lerobot_matt.evaluation.methods import Method
+from lerobot_matt.evaluation.method_protocol import Method
 
 SCALES = (1.0, 0.5, 0.25)
 TURNS_DEG = (30.0, 60.0, 90.0, 120.0, 150.0, 180.0)

@@ -12,10 +12,8 @@ from typing import Any
 
 from lerobot_matt.envs.world import metrics as M
 from lerobot_matt.evaluation.episode_metrics import BEHAVIOUR_METRICS, EpisodeResult
+from lerobot_matt.evaluation.method_summary import PAPER_METRICS, MethodSummary
 from lerobot_matt.evaluation.stats import EpisodeStat
-from lerobot_matt.evaluation.summary import PAPER_METRICS, MethodSummary
-
-_TITLES = {"rmse": "RMSE [px]", "nll": "NLL", "entropy": "Entropy"}
 
 
 def _num(x: float, digits: int = 3) -> str:
@@ -55,8 +53,8 @@ def markdown_report(summaries: Sequence[MethodSummary], meta: Mapping[str, Any])
         "",
         "Per target: time average over every recorded timestep, detected or not (undetected: the "
         "Kalman prior, covariance eigenvalues clipped to 250²); pooled over all targets of all episodes; "
-        "mean ± population std; N = targets. This is how the paper's Table was computed "
-        "(REFERENCE_SPEC §7.3).",
+        "mean ± population std; N = targets. This is how the authors' released evaluation code "
+        "computes the paper's Table.",
         "",
     ]
     rows = []

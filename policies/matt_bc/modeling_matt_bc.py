@@ -3,7 +3,7 @@
 The observation encoding is the matt_diff ``FrameEncoder`` (map encoder + target encoder fused into c_t
 per step); the T_o per-step embeddings are concatenated and a deterministic MLP head regresses a short
 chunk of (normalised) actions with an MSE loss: the paper's L_BC = ||u_exp - pi(o_t)||^2.
-The reference BC (spec section 6.1) had no pose, no egocentric targets, a single frame and an MSE on raw
+The reference implementation's BC had no pose, no egocentric targets, a single frame and an MSE on raw
 pixels, and collapsed to ~0 motion; this one sees what MATT-Diff sees.
 
 Shapes: ``B`` batch, ``T = n_obs_steps``, ``H = horizon``, ``A = 2``, ``D = cond_dim``.
@@ -26,7 +26,12 @@ from torch import Tensor, nn
 from lerobot_matt.dataset_builders.features import decode_ego_map
 from lerobot_matt.policies.matt_bc.configuration_matt_bc import MattBcConfig
 from lerobot_matt.policies.matt_diff.encoders import FrameEncoder
-from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
+from lerobot_matt.policies.matt_diff.features import (
+    OBS_EGO_MAP,
+    OBS_TARGET_MASK,
+    OBS_TARGETS,
+    check_observation_batch,
+)
 
 ACTION_PAD_KEY = f"{ACTION}_is_pad"
 # Queue key of the cached per-frame embeddings c_t (internal; never a dataset or env key).
@@ -134,21 +139,7 @@ class MattBcPolicy(PreTrainedPolicy):
 
     def _check(self, batch: dict[str, Tensor], with_time: bool) -> None:
         """Raise ValueError naming a missing key or a wrong shape (``with_time``: (B, T_o, ...))."""
-        cfg = self.config
-        assert cfg.input_features is not None
-        lead = f"(B, T_o={cfg.n_obs_steps}, " if with_time else "(B, "
-        for key in cfg.observation_keys:
-            shape = tuple(cfg.input_features[key].shape)
-            want = lead + ", ".join(str(d) for d in shape) + ")"
-            if key not in batch:
-                raise ValueError(f"MattBc batch is missing '{key}' (expected shape {want})")
-            got = tuple(batch[key].shape)
-            lead_dims = 2 if with_time else 1
-            ok = len(got) == len(shape) + lead_dims and got[lead_dims:] == shape
-            if ok and with_time:
-                ok = got[1] == cfg.n_obs_steps
-            if not ok:
-                raise ValueError(f"MattBc batch '{key}' has shape {got}, expected {want}")
+        check_observation_batch(self.config, batch, with_time, owner="MattBc")
 
     def encode_frames(self, batch: dict[str, Tensor]) -> Tensor:
         """Single frames: state (N, 3), targets (N, K, 5), mask (N, K), ego_map (N, 4, S, S) -> c (N, D)

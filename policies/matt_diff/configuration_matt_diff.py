@@ -15,30 +15,20 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
-from lerobot.utils.constants import OBS_STATE
 
-from lerobot_matt.policies.matt_diff.encoders import FrameEncoderConfig, MapEncoderConfig, TargetEncoderConfig
-from lerobot_matt.policies.matt_diff.encoders.config_fields import (
-    frame_encoder_config_of,
-    map_encoder_config_of,
-    target_encoder_config_of,
-)
-from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
-from lerobot_matt.policies.matt_diff.observation_features import (
-    expected_input_shapes_of,
-    validate_observation_features,
-)
+from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
+from lerobot_matt.policies.matt_diff.features import OBSERVATION_KEYS
+from lerobot_matt.policies.matt_diff.field_checks import check_horizons, require_positive
 from lerobot_matt.policies.matt_diff.safe_sampling import SafetyDynamics
 
 
 @PreTrainedConfig.register_subclass("matt_diff")
 @dataclass
-class MattDiffConfig(DiffusionConfig):
+class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     """MATT-Diff policy configuration (inherits the U-Net, scheduler and optimiser fields of diffusion).
 
-    Encoder fields: ``use_map_encoder`` (False = the paper's "w/o map encoder" ablation, a separately
-    trained model), ``map_*`` (MapEncoderConfig / PerformerConfig), ``target_*`` (TargetEncoderConfig),
-    ``cond_dim`` (width of the fused per-step embedding c_t; the U-Net is conditioned on T_o * cond_dim).
+    Encoder fields (``use_map_encoder``, ``map_*``, ``target_*``, ``cond_dim``) and ``validate_features``:
+    ``MattEncoderFields``; the U-Net is conditioned on T_o * cond_dim (+ the ego motion).
     ``noise_scheduler_type`` picks the sampler (DDPM or DDIM; training noise is the same for both),
     ``num_inference_steps`` the number of denoising steps. ``unnormalized_keys`` bypass the normaliser:
     the mask, the ego map, and the pose/beliefs, which the encoders turn egocentric in pixels and scale
@@ -65,34 +55,9 @@ class MattDiffConfig(DiffusionConfig):
     num_train_timesteps: int = 100
     num_inference_steps: int | None = 10
 
-    # Map encoder. map_obs_steps: the ego maps of only the latest k observation steps are encoded (None =
-    # all T_o, the paper); older steps keep their targets and poses, their map is a learned embedding.
-    use_map_encoder: bool = True
+    # The ego maps of only the latest map_obs_steps observation steps are encoded (None = all T_o, the
+    # paper); older steps keep their targets and poses, their map is a learned embedding.
     map_obs_steps: int | None = 1
-    map_channels: int = 4
-    map_size: int = 128
-    map_input_pool: int = 2
-    map_stem_channels: tuple[int, ...] = (16, 32, 64)
-    map_token_stages: tuple[int, ...] = (2,)
-    map_patch_sizes: tuple[int, ...] = (1,)
-    map_embed_dim: int = 64
-    map_n_heads: int = 4
-    map_n_layers: int = 1
-    map_n_features: int = 32
-    map_mlp_ratio: float = 2.0
-    map_dropout: float = 0.0
-
-    # Target encoder.
-    target_embed_dim: int = 64
-    target_n_heads: int = 4
-    target_n_layers: int = 1
-    target_ff_dim: int = 128
-    target_dropout: float = 0.0
-    sigma_bar_px: float = 250.0
-    target_position_scale_px: float = 256.0
-
-    # Fusion.
-    cond_dim: int = 64
 
     # The U-Net denoises actions in the agent frame (rotated by the current heading), and they are rotated
     # back to the world frame on output. Deliberately unlike the reference (world-frame actions): with
@@ -132,9 +97,9 @@ class MattDiffConfig(DiffusionConfig):
         }
     )
 
-    unnormalized_keys: tuple[str, ...] = (OBS_STATE, OBS_TARGETS, OBS_TARGET_MASK, OBS_EGO_MAP)
+    unnormalized_keys: tuple[str, ...] = OBSERVATION_KEYS
 
-    # Reference lr (spec section 5); LeRobot's Adam + cosine schedule otherwise.
+    # The reference implementation's learning rate; LeRobot's Adam + cosine schedule otherwise.
     optimizer_lr: float = 3e-4
     scheduler_warmup_steps: int = 100
 
@@ -143,13 +108,10 @@ class MattDiffConfig(DiffusionConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.n_obs_steps < 1:
-            raise ValueError(f"MattDiffConfig.n_obs_steps must be >= 1, got {self.n_obs_steps}")
-        if not 1 <= self.n_action_steps <= self.horizon - self.n_obs_steps + 1:
-            raise ValueError(
-                f"MattDiffConfig.n_action_steps={self.n_action_steps} must be in "
-                f"[1, horizon - n_obs_steps + 1 = {self.horizon - self.n_obs_steps + 1}]"
-            )
+        # The executed actions start at the current step, index T_o - 1 of the sampled trajectory.
+        check_horizons(
+            "MattDiffConfig", self.n_obs_steps, self.horizon, self.n_action_steps, self.n_obs_steps - 1
+        )
         if self.num_inference_steps is not None and not (
             1 <= self.num_inference_steps <= self.num_train_timesteps
         ):
@@ -166,14 +128,9 @@ class MattDiffConfig(DiffusionConfig):
                 "MattDiffConfig.safe_sampling checks chunks against the ego map, which use_map_encoder=False "
                 "does not read: set safe_sampling=False (--policy.safe_sampling=false) for the no-map model"
             )
-        if self.safe_n_candidates < 1:
-            raise ValueError(f"MattDiffConfig.safe_n_candidates must be >= 1, got {self.safe_n_candidates}")
-        if self.safe_comfort_px <= 0:
-            raise ValueError(f"MattDiffConfig.safe_comfort_px must be > 0, got {self.safe_comfort_px}")
+        require_positive("MattDiffConfig", self, ("safe_n_candidates", "safe_comfort_px", "motion_scale_px"))
         if self.safe_dynamics_known:
             self.safety_dynamics()  # validates the values, naming the field
-        if self.motion_scale_px <= 0:
-            raise ValueError(f"MattDiffConfig.motion_scale_px must be > 0, got {self.motion_scale_px}")
         if self.egocentric_actions and self.clip_sample and self.clip_sample_range < 2**0.5:
             raise ValueError(
                 f"MattDiffConfig.clip_sample_range={self.clip_sample_range} must be >= sqrt(2) with "
@@ -237,23 +194,3 @@ class MattDiffConfig(DiffusionConfig):
     def global_cond_dim(self) -> int:
         """Width of the U-Net's global conditioning: T_o * cond_dim + motion_dim."""
         return self.n_obs_steps * self.cond_dim + self.motion_dim
-
-    def map_encoder_config(self) -> MapEncoderConfig:
-        return map_encoder_config_of(self)
-
-    def target_encoder_config(self) -> TargetEncoderConfig:
-        return target_encoder_config_of(self)
-
-    def frame_encoder_config(self) -> FrameEncoderConfig:
-        return frame_encoder_config_of(self)
-
-    def expected_input_shapes(self) -> dict[str, str]:
-        """Feature key -> expected shape as text (K = number of target slots, taken from the data)."""
-        return expected_input_shapes_of(self)
-
-    def validate_features(self) -> None:
-        """Replaces diffusion's "needs an image or environment_state" check with MATT-Diff's inputs.
-
-        Raises ValueError naming every missing or mis-shaped feature and its expected shape.
-        """
-        validate_observation_features(self, owner="MattDiffConfig")

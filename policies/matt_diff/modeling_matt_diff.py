@@ -44,7 +44,12 @@ from lerobot_matt.policies.matt_diff.encoders.egocentric import (
     ego_motion,
     world_to_agent_vectors,
 )
-from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
+from lerobot_matt.policies.matt_diff.features import (
+    OBS_EGO_MAP,
+    OBS_TARGET_MASK,
+    OBS_TARGETS,
+    check_observation_batch,
+)
 from lerobot_matt.policies.matt_diff.safe_sampling import SafetyCounters, select_chunk
 
 # Queue keys of the cached per-frame embeddings z_map / z_target (internal; never dataset or env keys).
@@ -79,43 +84,9 @@ class MattDiffModel(DiffusionModel):
             else self.noise_scheduler.config.num_train_timesteps
         )
 
-    def _required_keys(self) -> tuple[str, ...]:
-        keys = (OBS_STATE, OBS_TARGETS, OBS_TARGET_MASK)
-        return (*keys, OBS_EGO_MAP) if self.config.use_map_encoder else keys
-
     def check_batch(self, batch: dict[str, Tensor], with_time: bool) -> None:
         """Raise ValueError naming a missing key or a wrong shape (``with_time``: (B, T_o, ...) tensors)."""
-        cfg = self.config
-        lead = f"(B, T_o={cfg.n_obs_steps}, " if with_time else "(B, "
-        expected = {
-            OBS_STATE: lead + "3)",
-            OBS_TARGETS: lead + "K, 5)",
-            OBS_TARGET_MASK: lead + "K)",
-            OBS_EGO_MAP: lead + f"{cfg.map_channels}, {cfg.map_size}, {cfg.map_size})",
-        }
-        ndims = {OBS_STATE: 1, OBS_TARGETS: 2, OBS_TARGET_MASK: 1, OBS_EGO_MAP: 3}
-        for key in self._required_keys():
-            if key not in batch:
-                raise ValueError(f"MattDiff batch is missing '{key}' (expected shape {expected[key]})")
-            t = batch[key]
-            ok = t.ndim == ndims[key] + 1 + int(with_time)
-            if ok and with_time:
-                ok = t.shape[1] == cfg.n_obs_steps
-            if ok and key == OBS_EGO_MAP:
-                ok = tuple(t.shape[-3:]) == (cfg.map_channels, cfg.map_size, cfg.map_size)
-            if ok and key == OBS_STATE:
-                ok = t.shape[-1] == 3
-            if ok and key == OBS_TARGETS:
-                ok = t.shape[-1] == 5
-            if not ok:
-                raise ValueError(
-                    f"MattDiff batch '{key}' has shape {tuple(t.shape)}, expected {expected[key]}"
-                )
-        if batch[OBS_TARGETS].shape[:-1] != batch[OBS_TARGET_MASK].shape:
-            raise ValueError(
-                f"MattDiff batch '{OBS_TARGETS}' {tuple(batch[OBS_TARGETS].shape)} and '{OBS_TARGET_MASK}' "
-                f"{tuple(batch[OBS_TARGET_MASK].shape)} disagree on the slot axis"
-            )
+        check_observation_batch(self.config, batch, with_time, owner="MattDiff")
 
     def encode_frames(self, batch: dict[str, Tensor]) -> Tensor:
         """Single frames (no time axis): state (N, 3), targets (N, K, 5), mask (N, K), ego_map (N, 4, S, S)

@@ -1,19 +1,16 @@
-"""Pre/post-processors of MATT-Diff: LeRobot's default pipeline (rename -> batch -> device -> normalise;
-unnormalise -> cpu) with ``config.unnormalized_keys`` excluded from normalisation.
-
-The exclusion is stored in the saved ``policy_preprocessor.json`` (``normalize_observation_keys``), so a
-checkpoint reloads with the same normalisation it was trained with.
-"""
+"""Pre/post-processors of MATT-Diff (found by LeRobot's factory by naming convention): the shared MATT
+pipeline of ``policies/matt_diff/normalization.py``. By default nothing is normalised: the observations
+are all in ``unnormalized_keys`` and the actions (env fractions of max_step) are IDENTITY."""
 
 from __future__ import annotations
 
 from typing import Any
 
 import torch
-from lerobot.processor import NormalizerProcessorStep, PolicyAction, PolicyProcessorPipeline
-from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
+from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
+from lerobot_matt.policies.matt_diff.normalization import make_matt_pre_post_processors
 
 
 def make_matt_diff_pre_post_processors(
@@ -23,16 +20,5 @@ def make_matt_diff_pre_post_processors(
     PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
-    """Builds (preprocessor, postprocessor); actions are min-max normalised to [-1, 1]."""
-    steps = make_default_policy_processor_steps(config, dataset_stats)
-    keep_raw = set(config.unnormalized_keys)
-    normalize = NormalizerProcessorStep(
-        features={**config.input_features, **config.output_features},
-        norm_map=config.normalization_mapping,
-        stats=dataset_stats,
-        normalize_observation_keys={k for k in config.input_features if k not in keep_raw},
-    )
-    return make_policy_processor_pipelines(
-        input_steps=[steps.rename_observations, steps.add_batch_dim, steps.to_device, normalize],
-        output_steps=[steps.unnormalize, steps.to_cpu],
-    )
+    """Builds (preprocessor, postprocessor); raises naming a normalised key whose stats are missing."""
+    return make_matt_pre_post_processors(config, dataset_stats, owner="MattDiff")

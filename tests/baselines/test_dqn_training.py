@@ -60,7 +60,7 @@ def test_loaded_policy_is_deterministic_and_matches_the_saved_model(
 def test_loaded_policy_is_an_evaluator_method(
     trained_checkpoint: Path, make_env: Callable[..., gym.Env]
 ) -> None:
-    from lerobot_matt.evaluation.methods import Method
+    from lerobot_matt.evaluation.method_protocol import Method
 
     policy = load_dqn_policy(trained_checkpoint)
     assert isinstance(policy, Method)

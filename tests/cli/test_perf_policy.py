@@ -1,6 +1,7 @@
 """``lerobot-matt perf policy``: the JSON it prints and the training measurement on a small dataset."""
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -21,22 +22,8 @@ def test_inference_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert 0 < inf["encode_one_frame_cpu_ms"] < inf["chunk_cpu_ms_select_action"]
 
 
-def test_training_measurement(tmp_path: Path) -> None:
-    from lerobot_matt.dataset_builders.builder import build_dataset
-    from lerobot_matt.dataset_builders.config import BuildConfig
-
-    root = tmp_path / "ds"
-    build_dataset(
-        BuildConfig(
-            repo_id="local/perf",
-            root=root,
-            maps=("procedural",),
-            episodes=1,
-            max_steps=40,
-            source="synthetic",
-        ),
-        progress=False,
-    )
+def test_training_measurement(build_tiny_dataset: Callable[..., Path]) -> None:
+    root = build_tiny_dataset("local/perf", max_steps=40, source="synthetic")
     tr = measure_training("cpu", root, "local/perf", batch_size=4, num_workers=0, steps=2, repeats=1)
     assert tr["samples_per_s"] > 0 and 0.0 <= tr["data_wait_share"] < 1.0
     assert tr["dataset_frames"] == 40

@@ -14,9 +14,17 @@ BIN = Path(sys.executable).parent
 REPO_ID = "tester/view"
 
 
+def require_viz() -> None:
+    """Skip without the optional viz extra (rerun-sdk), except where ``MATT_REQUIRE_EXTRAS=1`` (CI
+    installs the extra and sets it): there a missing extra fails the test instead of skipping it."""
+    if os.environ.get("MATT_REQUIRE_EXTRAS") == "1":
+        import rerun  # noqa: F401
+    else:
+        pytest.importorskip("rerun", reason="the viz extra is not installed")
+
+
 @pytest.fixture
 def env_dataset(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    pytest.importorskip("lerobot_matt.envs.tracking_env", reason="the tracking env is not in this checkout")
     from lerobot_matt.dataset_builders.builder import build_dataset
     from lerobot_matt.dataset_builders.config import BuildConfig
 
@@ -36,7 +44,7 @@ def _entity_paths(rrd: Path) -> set[str]:
 
 
 def test_view_writes_a_recording_and_a_figure(env_dataset: Path, tmp_path: Path) -> None:
-    pytest.importorskip("rerun", reason="the viz extra is not installed")
+    require_viz()
     from lerobot_matt.dataset_view.episode import load_episode
     from lerobot_matt.dataset_view.rerun_log import entity_paths
 
@@ -58,7 +66,7 @@ def test_view_rejects_a_missing_episode(env_dataset: Path, tmp_path: Path) -> No
 
 @pytest.mark.slow
 def test_lerobot_dataset_viz_saves_our_episode(env_dataset: Path, tmp_path: Path) -> None:
-    pytest.importorskip("rerun", reason="the viz extra is not installed")
+    require_viz()
     cmd = [str(BIN / "lerobot-dataset-viz"), "--repo-id", REPO_ID, "--root", str(env_dataset)]
     cmd += [
         "--episode-index",

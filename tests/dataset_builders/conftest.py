@@ -7,13 +7,18 @@ from pathlib import Path
 from typing import Any
 
 import datasets
+import gymnasium as gym
 import numpy as np
 import pyarrow as pa
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_matt._registration import GYM_ID
 from lerobot_matt.dataset_builders.builder import build_dataset
 from lerobot_matt.dataset_builders.config import BuildConfig
+from lerobot_matt.dataset_builders.experts import make_expert
+from lerobot_matt.dataset_builders.experts.expert_view import ExpertView
 
 REPO_ID = "tester/matt_synthetic"
 MAPS_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "maps"
@@ -87,3 +92,28 @@ def episode_lengths(root: Path) -> list[int]:
 
 def as_numpy(column: Any) -> np.ndarray:
     return np.asarray(column.to_pylist())
+
+
+def replay_first_episode(
+    ds: LeRobotDataset,
+    row: dict[str, Any],
+    execute: Callable[[int, dict[str, np.ndarray], gym.Env, np.ndarray], np.ndarray],
+) -> gym.Env:
+    """Rebuild the env of the dataset's first episode from its provenance ``row`` and replay it.
+
+    At every step the stored state must be the env's and the stored action the expert's clean label at
+    that state; ``execute(t, obs, env, label)`` gives the action the env then executes (the label plus
+    DART noise, or the DAgger driver's). Returns the env, after the episode's last step.
+    """
+    env = gym.make(GYM_ID, **{k: v for k, v in row["env_kwargs"].items() if k != "reset_options"})
+    obs, _ = env.reset(seed=row["episode_seed"], options=row["env_kwargs"].get("reset_options"))
+    u = env.unwrapped
+    expert = make_expert(row["expert"])
+    expert.reset(u.occupancy, u.params, np.random.default_rng(row["episode_seed"]))
+    for t in range(row["length"]):
+        frame = ds[t]
+        np.testing.assert_array_equal(frame[OBS_STATE].numpy(), obs["agent_pos"])
+        label = np.asarray(expert.act(ExpertView.from_world_state(u.world_state)), dtype=np.float32)
+        np.testing.assert_array_equal(frame[ACTION].numpy(), label)
+        obs, *_ = env.step(execute(t, obs, env, label))
+    return env

@@ -9,16 +9,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_matt._registration import GYM_ID
 from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.dagger import DaggerConfig, PolicyDriver, model_digest
-from lerobot_matt.dataset_builders.experts import make_expert
-from lerobot_matt.dataset_builders.experts.view import ExpertView
 from lerobot_matt.dataset_builders.provenance import BUILD_META, EPISODES_META, read_jsonl
 
-from .conftest import assert_same_frames, load
+from .conftest import assert_same_frames, load, replay_first_episode
 
 SHIPPED = Path(__file__).resolve().parents[2] / "pretrained" / "matt_diff_cpu"
 BLOCK = {"preset": "reference", "collision_mode": "block"}
@@ -65,22 +61,17 @@ def test_policy_drives_and_the_expert_labels(make_config: Callable[..., BuildCon
     # Replay episode 0 with its own driver: the stored states are those the mixed driver reached, and
     # each stored action is what the expert says there.
     row = rows[0]
-    env = gym.make(GYM_ID, **{k: v for k, v in row["env_kwargs"].items() if k != "reset_options"})
-    obs, _ = env.reset(seed=row["episode_seed"], options=row["env_kwargs"].get("reset_options"))
-    u = env.unwrapped
-    expert = make_expert(row["expert"])
-    expert.reset(u.occupancy, u.params, np.random.default_rng(row["episode_seed"]))
     driver = PolicyDriver(dagger)
     driver.reset(row["episode_seed"])
     differs = 0
-    for t in range(row["length"]):
-        frame = ds[t]
-        np.testing.assert_array_equal(frame[OBS_STATE].numpy(), obs["agent_pos"])
-        label = np.asarray(expert.act(ExpertView.from_world_state(u.world_state)), dtype=np.float32)
-        np.testing.assert_array_equal(frame[ACTION].numpy(), label)
+
+    def execute(t: int, obs: dict[str, np.ndarray], env: gym.Env, label: np.ndarray) -> np.ndarray:
+        nonlocal differs
         executed = driver.act(obs, env, label)
         differs += int(not np.array_equal(executed, label))
-        obs, *_ = env.step(executed)
+        return executed
+
+    replay_first_episode(ds, row, execute)
     assert driver.policy_steps == row["dagger"]["policy_steps"]
     # expert_mix 0.3: most steps are the policy's, and its actions are not the expert's.
     assert STEPS // 2 <= row["dagger"]["policy_steps"] < STEPS

@@ -79,7 +79,6 @@ def _train_two_steps(root: Path, repo_id: str, out: Path) -> None:
 
 @pytest.mark.slow
 def test_delete_split_merge_recompute_then_train(built: Callable[..., BuildConfig], tmp_path: Path) -> None:
-    pytest.importorskip("lerobot_matt.envs.tracking_env", reason="the tracking env is not in this checkout")
     src = built(episodes=4, max_steps=12, source="env", experts=("frontier",)).root
     source_rows = read_jsonl(src / EPISODES_META)
     common = ["--repo_id", REPO_ID, "--root", str(src)]

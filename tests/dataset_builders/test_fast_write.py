@@ -6,7 +6,7 @@ import pyarrow.parquet as pq
 from lerobot.datasets.compute_stats import aggregate_stats
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_matt.dataset_builders.episode import EpisodeRecord, ego_map_stats, with_stats
+from lerobot_matt.dataset_builders.dataset_episode import DatasetEpisode, ego_map_stats, with_stats
 from lerobot_matt.dataset_builders.fast_write import fast_save_episode
 from lerobot_matt.dataset_builders.features import OBS_EGO_MAP, dataset_features, decode_ego_map_np
 from lerobot_matt.dataset_builders.plan import EpisodeSpec
@@ -15,7 +15,7 @@ from lerobot_matt.dataset_builders.synthetic import synthetic_episode
 EGO_STATS_PREFIX = f"stats/{OBS_EGO_MAP}/"
 
 
-def _records() -> list[EpisodeRecord]:
+def _records() -> list[DatasetEpisode]:
     features = dataset_features(6)
     out = []
     for i, (expert, task) in enumerate(
@@ -26,7 +26,7 @@ def _records() -> list[EpisodeRecord]:
     return out
 
 
-def _write(root: Path, records: list[EpisodeRecord], fast: bool) -> None:
+def _write(root: Path, records: list[DatasetEpisode], fast: bool) -> None:
     ds = LeRobotDataset.create(
         "t/fast", fps=10, features=dataset_features(6), root=root, use_videos=False, video_backend="pyav"
     )

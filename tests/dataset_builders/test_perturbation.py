@@ -5,15 +5,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import gymnasium as gym
 import numpy as np
 import pytest
-from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_matt._registration import GYM_ID
 from lerobot_matt.dataset_builders.config import BuildConfig
-from lerobot_matt.dataset_builders.experts import make_expert
-from lerobot_matt.dataset_builders.experts.view import ExpertView
 from lerobot_matt.dataset_builders.perturbation import (
     RECOVERY,
     PerturbationConfig,
@@ -24,7 +19,7 @@ from lerobot_matt.dataset_builders.perturbation import (
 from lerobot_matt.dataset_builders.provenance import EPISODES_META, read_jsonl
 from lerobot_matt.envs.world import OccupancyMap
 
-from .conftest import load
+from .conftest import load, replay_first_episode
 
 STEPS = 15
 
@@ -118,19 +113,11 @@ def test_dart_rollout_labels_clean_actions_at_the_reached_states(
     assert all(r["perturbation"]["noisy"] and r["perturbation"]["near_wall_start"] for r in rows)
     # Replay episode 0: the env executes label + noise, and each label is what the expert says there.
     row = rows[0]
-    env = gym.make(GYM_ID, **{k: v for k, v in row["env_kwargs"].items() if k != "reset_options"})
-    obs, _ = env.reset(seed=row["episode_seed"], options=row["env_kwargs"]["reset_options"])
-    u = env.unwrapped
-    expert = make_expert(row["expert"])
-    expert.reset(u.occupancy, u.params, np.random.default_rng(row["episode_seed"]))
     noise = plan_episode(perturbation, row["episode_seed"], STEPS).noise
+    env = replay_first_episode(
+        ds, row, lambda t, obs, env, label: np.clip(label + noise[t], -1, 1).astype(np.float32)
+    )
     start_xy = row["perturbation"]["start_xy_th"][0]
-    assert u.occupancy.dist[int(start_xy[1]), int(start_xy[0])] <= perturbation.near_wall_max_px
-    for t in range(row["length"]):
-        frame = ds[t]
-        np.testing.assert_array_equal(frame[OBS_STATE].numpy(), obs["agent_pos"])
-        label = expert.act(ExpertView.from_world_state(u.world_state))
-        np.testing.assert_array_equal(frame[ACTION].numpy(), label)
-        obs, *_ = env.step(np.clip(label + noise[t], -1, 1).astype(np.float32))
+    assert env.unwrapped.occupancy.dist[int(start_xy[1]), int(start_xy[0])] <= perturbation.near_wall_max_px
     assert config.to_dict()["perturbation"] == perturbation.to_dict()
     assert BuildConfig.from_dict(config.to_dict()).perturbation == perturbation

@@ -1,12 +1,10 @@
 import gymnasium as gym
 import numpy as np
-import pytest
 
 from lerobot_matt.dataset_view.episode import true_target_tracks
 
 
 def test_true_targets_do_not_depend_on_the_agent() -> None:
-    pytest.importorskip("lerobot_matt.envs.tracking_env", reason="the tracking env is not in this checkout")
     from lerobot_matt._registration import GYM_ID, register_gym
 
     register_gym()

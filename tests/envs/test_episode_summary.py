@@ -15,8 +15,8 @@ from lerobot_matt.envs.episode_summary import EPISODE_METRICS, is_success
 from lerobot_matt.envs.tracking_env import TrackingEnv
 from lerobot_matt.envs.world import OccupancyMap
 from lerobot_matt.evaluation.episode_metrics import evaluate_record
+from lerobot_matt.evaluation.evaluation_episode import run_evaluation_episode
 from lerobot_matt.evaluation.methods import ExpertMethod
-from lerobot_matt.evaluation.rollout import run_episode
 
 # A room whose diagonal (192 px) is inside the FoV range (200 px): turning in place sees all of it.
 ROOM = {"width": 150, "height": 120, "border": 6}
@@ -102,7 +102,7 @@ def test_the_numbers_are_those_of_lerobot_matt_evaluate(make_box_map: Callable[.
 
     base = TrackingEnv(map=make_box_map(walls=((150, 0, 170, 200),)), num_targets=3, max_episode_steps=60)
     env = LastInfo(base)
-    record = run_episode(
+    record = run_evaluation_episode(
         env, ExpertMethod("frontier"), method_name="frontier", seed=4, episode=0, max_steps=60
     )
     result = evaluate_record(record, base.params.kalman.sigma_bar_px)

@@ -51,14 +51,9 @@ def test_validation(kwargs: dict, field: str) -> None:
         MattTrackingEnvConfig(**kwargs)
 
 
-@pytest.fixture
-def tracking_env_available() -> None:
-    pytest.importorskip("lerobot_matt.envs.tracking_env", reason="the tracking env is not in this checkout")
-
-
 # Async workers start through forkserver and re-import lerobot (~20 s): slow.
 @pytest.mark.parametrize("use_async", [False, pytest.param(True, marks=pytest.mark.slow)])
-def test_vector_env_rollout_shapes(tracking_env_available: None, use_async: bool) -> None:
+def test_vector_env_rollout_shapes(use_async: bool) -> None:
     cfg = MattTrackingEnvConfig(episode_length=3, video_size=64)
     vec = cfg.create_envs(n_envs=2, use_async_envs=use_async)["matt_tracking"][0]
     try:
@@ -87,7 +82,7 @@ def test_vector_env_rollout_shapes(tracking_env_available: None, use_async: bool
         vec.close()
 
 
-def test_episode_metrics_log_has_one_line_per_episode(tracking_env_available: None, tmp_path) -> None:
+def test_episode_metrics_log_has_one_line_per_episode(tmp_path) -> None:
     log = tmp_path / "eval" / "episode_metrics.jsonl"
     log.parent.mkdir()
     log.write_text("a line of an earlier run\n")

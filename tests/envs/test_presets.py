@@ -9,7 +9,7 @@ import pytest
 from lerobot_matt.envs.presets import REFERENCE_EVAL_SEEDS, make_params
 from lerobot_matt.envs.tracking_env import TrackingEnv
 
-# Spec section 1.4: spawns of the released evaluation episodes on evaluation_map.png.
+# Spawns of the released evaluation episodes on evaluation_map.png.
 REFERENCE_SPAWNS = {
     57: ((101, 269, -0.5202), [(250, 79), (932, 149), (579, 502)]),
     58: ((875, 96, -0.7042), [(276, 314), (1036, 329), (748, 347), (861, 343), (104, 171), (131, 427)]),
@@ -59,7 +59,7 @@ def test_reference_spawns_match_the_released_episodes(reference_env) -> None:
 
 
 def test_reference_target_motion_follows_the_rng_protocol(reference_env) -> None:
-    """Spec 1.4-1.5: target i walks with default_rng(SeedSequence(seed).spawn(3)[2].spawn(n)[i]),
+    """Released protocol: target i walks with default_rng(SeedSequence(seed).spawn(3)[2].spawn(n)[i]),
     float32 state, normal(0, [0.8, 1.2, 0]) per step, clipped, reverted on obstacles."""
     seed = 65
     reference_env.reset(seed=seed)

@@ -20,7 +20,7 @@ def no_episodes(monkeypatch: pytest.MonkeyPatch) -> list[object]:
         calls.append(args)
         raise AssertionError("an episode ran although the input was invalid")
 
-    monkeypatch.setattr(runner, "run_episode", spy)
+    monkeypatch.setattr(runner, "run_evaluation_episode", spy)
     return calls
 
 

@@ -3,17 +3,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
-import datasets
 import numpy as np
-import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_matt.cli.val_loss import train_losses
-from lerobot_matt.dataset_builders.builder import build_dataset
-from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.evaluation.diagnostics import (
     StepRows,
     episode_arrays,
@@ -23,21 +20,15 @@ from lerobot_matt.evaluation.diagnostics import (
 from lerobot_matt.evaluation.methods import ExpertMethod
 
 
-def test_expert_retraces_its_own_recorded_episode(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    # LeRobotDataset converts to Arrow files in the datasets cache: keep them under tmp_path.
-    monkeypatch.setattr(datasets.config, "HF_DATASETS_CACHE", tmp_path / "hf_datasets_cache")
-    root = tmp_path / "ds"
-    config = BuildConfig(
-        repo_id="t/diag",
-        root=root,
+def test_expert_retraces_its_own_recorded_episode(build_tiny_dataset: Callable[..., Path]) -> None:
+    root = build_tiny_dataset(
+        "t/diag",
         maps=("procedural-roomy:3",),
         experts=("frontier",),
-        episodes=1,
         max_steps=25,
         seed=4,
         env_kwargs={"preset": "reference", "collision_mode": "block"},
     )
-    build_dataset(config, progress=False)
     provenance = episode_provenance(root)
     dataset = LeRobotDataset("t/diag", root=root)
     path = episode_arrays(dataset, 0)[OBS_STATE]

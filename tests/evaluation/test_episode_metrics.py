@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 
 from lerobot_matt.evaluation.episode_metrics import evaluate_record
-from lerobot_matt.evaluation.record import EpisodeRecord
-from lerobot_matt.evaluation.summary import summarize_method
+from lerobot_matt.evaluation.evaluation_record import EvaluationRecord
+from lerobot_matt.evaluation.method_summary import summarize_method
 from lerobot_matt.evaluation.writers import write_results
 
 LOG_2PI = math.log(2 * math.pi)
 PRIOR = np.diag([90000.0, 40000.0])
 
 
-def make_record(seed: int = 1, episode: int = 0) -> EpisodeRecord:
+def make_record(seed: int = 1, episode: int = 0) -> EvaluationRecord:
     """T = 4 timesteps (3 steps), K = 3 slots; slots 0 and 1 hold targets, slot 2 is empty.
 
     Slot 0 (true (10, 20)) is detected at t = 2, 3 with mu = (11, 20), Sigma = I; before that it holds the
@@ -37,7 +37,7 @@ def make_record(seed: int = 1, episode: int = 0) -> EpisodeRecord:
     cov[2:, 0] = np.eye(2)
     det = np.zeros((t, k), dtype=bool)
     det[2:, 0] = True
-    return EpisodeRecord(
+    return EvaluationRecord(
         method="m",
         seed=seed,
         episode=episode,

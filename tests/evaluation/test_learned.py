@@ -16,8 +16,8 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 import lerobot_matt  # noqa: F401  (registers matt_diff / matt_bc)
 from lerobot_matt.evaluation.config import EvaluateConfig, EvaluationInputError, parse_methods
 from lerobot_matt.evaluation.env_factory import make_eval_env
+from lerobot_matt.evaluation.evaluation_episode import run_evaluation_episode
 from lerobot_matt.evaluation.learned import LeRobotPolicyMethod
-from lerobot_matt.evaluation.rollout import run_episode
 from lerobot_matt.evaluation.runner import evaluate
 from lerobot_matt.policies.matt_bc.configuration_matt_bc import MattBcConfig
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
@@ -79,8 +79,8 @@ def test_policy_episodes_are_reproducible(
     ckpt = make_policy_checkpoint("matt_diff", "md")
     env = make_eval_env(str(make_tiny_map(4)), "reference", 20)
     method = LeRobotPolicyMethod("matt_diff", ckpt, "cpu")
-    a = run_episode(env, method, method_name="matt_diff", seed=3, episode=0, max_steps=20)
-    b = run_episode(env, method, method_name="matt_diff", seed=3, episode=0, max_steps=20)
+    a = run_evaluation_episode(env, method, method_name="matt_diff", seed=3, episode=0, max_steps=20)
+    b = run_evaluation_episode(env, method, method_name="matt_diff", seed=3, episode=0, max_steps=20)
     np.testing.assert_array_equal(a.pose, b.pose)  # reset(seed) seeds the diffusion sampler
     assert np.abs(np.diff(a.pose[:, :2], axis=0)).max() > 0.0
 

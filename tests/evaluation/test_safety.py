@@ -9,8 +9,8 @@ import gymnasium as gym
 import numpy as np
 
 from lerobot_matt.evaluation.env_factory import make_eval_env
+from lerobot_matt.evaluation.evaluation_episode import run_evaluation_episode
 from lerobot_matt.evaluation.methods import get_method_kind
-from lerobot_matt.evaluation.rollout import run_episode
 from lerobot_matt.evaluation.safety import SafetyShield
 
 
@@ -28,10 +28,10 @@ class Straight:
 
 def test_shield_prevents_the_collision_freeze(make_tiny_map: Callable[[int], Path]) -> None:
     env = make_eval_env(str(make_tiny_map(1)), "reference", 150)
-    plain = run_episode(env, Straight(), method_name="plain", seed=3, episode=0, max_steps=150)
+    plain = run_evaluation_episode(env, Straight(), method_name="plain", seed=3, episode=0, max_steps=150)
     assert plain.frozen.any(), "the unshielded straight driver must freeze at a wall"
     shield = SafetyShield(Straight())
-    safe = run_episode(env, shield, method_name="safe", seed=3, episode=0, max_steps=150)
+    safe = run_evaluation_episode(env, shield, method_name="safe", seed=3, episode=0, max_steps=150)
     assert not safe.frozen.any() and safe.n_steps == 150 and shield.interventions > 0
     assert float(np.linalg.norm(np.diff(safe.pose[:, :2], axis=0), axis=1).sum()) > 100  # it keeps moving
 
@@ -59,7 +59,7 @@ def test_a_frozen_agent_is_no_longer_queried(make_tiny_map: Callable[[int], Path
             return super().act(obs, env)
 
     env = make_eval_env(str(make_tiny_map(1)), "reference", 150)
-    rec = run_episode(env, Counting(), method_name="c", seed=3, episode=0, max_steps=150)
+    rec = run_evaluation_episode(env, Counting(), method_name="c", seed=3, episode=0, max_steps=150)
     freeze = int(np.argmax(rec.frozen))
     assert rec.frozen.any() and rec.n_steps == 150
     assert Counting.calls == freeze  # the colliding call was the last one

@@ -1,6 +1,6 @@
 """World-frame -> agent-frame transforms used inside the encoders (the paper's q(x, p)).
 
-Conventions (docs/CONTRACT.md): world pixels, image coordinates (x right, y down), heading ``theta`` in
+Conventions (docs/architecture.md): world pixels, image coordinates (x right, y down), heading ``theta`` in
 radians measured from +x towards +y. The agent frame has +x along the heading, like the ego map, where
 the heading points to +u (to the right).
 

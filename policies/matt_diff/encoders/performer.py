@@ -16,6 +16,8 @@ import torch
 from einops import rearrange
 from torch import Tensor, nn
 
+from lerobot_matt.policies.matt_diff.field_checks import check_attention_fields
+
 
 @dataclass(frozen=True)
 class PerformerConfig:
@@ -34,15 +36,9 @@ class PerformerConfig:
     dropout: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("dim", "n_heads", "n_layers", "n_features"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"PerformerConfig.{name} must be > 0, got {getattr(self, name)}")
-        if self.dim % self.n_heads != 0:
-            raise ValueError(f"PerformerConfig.dim={self.dim} must be divisible by n_heads={self.n_heads}")
-        if self.mlp_ratio <= 0:
-            raise ValueError(f"PerformerConfig.mlp_ratio must be > 0, got {self.mlp_ratio}")
-        if not 0.0 <= self.dropout < 1.0:
-            raise ValueError(f"PerformerConfig.dropout must be in [0, 1), got {self.dropout}")
+        check_attention_fields(
+            "PerformerConfig", self, ("dim", "n_heads", "n_layers", "n_features", "mlp_ratio")
+        )
 
 
 def orthogonal_gaussian_matrix(n_features: int, dim: int, generator: torch.Generator | None = None) -> Tensor:

@@ -3,7 +3,7 @@ mask for undetected slots -> masked mean pooling (a learned vector when every sl
 
 Shapes: ``N`` frames, ``K`` slots, ``F = SLOT_FEATURE_DIM``, ``E`` embedding width.
 ``TargetEncoder(cfg)(targets (N, K, 5), mask (N, K), pose (N, 3)) -> (N, E)``; ``targets`` and ``pose``
-are world frame (docs/CONTRACT.md), ``mask`` is 1 for slots in the detected set I^(D).
+are world frame (docs/env.md), ``mask`` is 1 for slots in the detected set I^(D).
 Permutation-invariant over the K slots (no slot positions are used).
 """
 
@@ -20,6 +20,7 @@ from lerobot_matt.policies.matt_diff.encoders.egocentric import (
     world_to_agent_covariances,
     world_to_agent_points,
 )
+from lerobot_matt.policies.matt_diff.field_checks import check_attention_fields
 
 SLOT_FEATURE_DIM = 6  # q_x, q_y, S~_xx, S~_xy, S~_yy, log det S / log det S_bar
 
@@ -42,15 +43,7 @@ class TargetEncoderConfig:
     position_scale_px: float = 256.0
 
     def __post_init__(self) -> None:
-        for name in ("dim", "n_heads", "n_layers", "ff_dim"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"TargetEncoderConfig.{name} must be > 0, got {getattr(self, name)}")
-        if self.dim % self.n_heads != 0:
-            raise ValueError(
-                f"TargetEncoderConfig.dim={self.dim} must be divisible by n_heads={self.n_heads}"
-            )
-        if not 0.0 <= self.dropout < 1.0:
-            raise ValueError(f"TargetEncoderConfig.dropout must be in [0, 1), got {self.dropout}")
+        check_attention_fields("TargetEncoderConfig", self, ("dim", "n_heads", "n_layers", "ff_dim"))
         if self.sigma_bar_px <= 1.0:
             # log det Sigma_bar must be > 0 because it is the normaliser of the log-det feature.
             raise ValueError(f"TargetEncoderConfig.sigma_bar_px must be > 1, got {self.sigma_bar_px}")

@@ -72,7 +72,7 @@ def make_env(make_occupancy: Callable[..., object]) -> Callable[..., object]:
     """A ``WorldEnv`` with the reference dynamics (momentum 0.5, heading smoothing 0.3), block mode."""
 
     def factory(spec: str = "small:1", **agent_kw: object) -> object:
-        from lerobot_matt.dataset_builders.experts.rollout import WorldEnv
+        from lerobot_matt.dataset_builders.experts.expert_episode import WorldEnv
         from lerobot_matt.envs.world import AgentParams, WorldParams
 
         kw = {"momentum": 0.5, "heading_smoothing": 0.3, "collision_mode": "block", **agent_kw}

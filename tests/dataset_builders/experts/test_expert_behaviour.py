@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from lerobot_matt.dataset_builders.experts import EXPLORE, TRACK, ExpertView, make_expert
-from lerobot_matt.dataset_builders.experts.rollout import run_episode
-from lerobot_matt.dataset_builders.experts.view import ExpertView as _View
+from lerobot_matt.dataset_builders.experts.expert_episode import run_expert_episode
+from lerobot_matt.dataset_builders.experts.expert_view import ExpertView as _View
 
 MAP = "small:1"  # a ~550 x 550 px procedural floor plan
 SEEDS = (0, 1)
@@ -23,7 +23,7 @@ STEPS = 400
 @pytest.fixture(scope="module")
 def episodes():
     """Run every expert on the same seeds once for the whole module (the expensive part)."""
-    from lerobot_matt.dataset_builders.experts.rollout import WorldEnv
+    from lerobot_matt.dataset_builders.experts.expert_episode import WorldEnv
     from lerobot_matt.envs.world import AgentParams, FloorPlanParams, WorldParams, generate_floor_plan
 
     occ = generate_floor_plan(np.random.default_rng(1), FloorPlanParams(min_side=500, max_side=600))
@@ -31,7 +31,7 @@ def episodes():
     out = {}
     for name in ("frontier", "uncertainty", "time"):
         expert = make_expert(name)
-        out[name] = [run_episode(expert, env, s, STEPS, MAP) for s in SEEDS]
+        out[name] = [run_expert_episode(expert, env, s, STEPS, MAP) for s in SEEDS]
     return out
 
 
@@ -165,6 +165,6 @@ def test_runs_in_the_gym_env(preset: str) -> None:
         collision_mode="block",
         disable_env_checker=True,
     )
-    stats = run_episode(make_expert("time"), env, seed=4, steps=150, map_name="procedural:3")
+    stats = run_expert_episode(make_expert("time"), env, seed=4, steps=150, map_name="procedural:3")
     assert stats.steps == 150 and stats.collisions == 0
     assert stats.coverage > 0.05

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from lerobot_matt.dataset_builders.experts import ExpertParams, ExpertView, make_expert
-from lerobot_matt.dataset_builders.experts.rollout import WorldEnv, run_episode
+from lerobot_matt.dataset_builders.experts.expert_episode import WorldEnv, run_expert_episode
 from lerobot_matt.envs.world import (
     AgentParams,
     OccupancyMap,
@@ -97,7 +97,7 @@ def test_houseexpo_doors_of_0_8m_at_20px_per_m(tmp_path: Path, preset: str) -> N
 def test_tight_procedural_plans_short_run(spec: str) -> None:
     occ = load_map(spec)
     env = WorldEnv(occ, WorldParams(agent=PRESETS["reference"]))
-    stats = [run_episode(make_expert(name), env, 57, 300, spec) for name in ("frontier", "time")]
+    stats = [run_expert_episode(make_expert(name), env, 57, 300, spec) for name in ("frontier", "time")]
     assert all(s.collisions == 0 for s in stats)
     assert stats[0].coverage > 0.3
 

@@ -9,7 +9,7 @@ from lerobot_matt.envs.world import FovParams, cast_rays, compute_fov, points_in
 
 
 def _reference_rays(pose: np.ndarray, free: np.ndarray, p: FovParams) -> np.ndarray:
-    """Plain-Python rays per spec 1.3: linspace chord targets, DDA with repeated float addition."""
+    """Plain-Python rays as released: linspace chord targets, DDA with repeated float addition."""
     h, w = free.shape
     x, y, th = pose
     half = p.fov_rad / 2

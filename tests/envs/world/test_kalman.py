@@ -38,7 +38,7 @@ def test_steady_state_while_seen_matches_the_reference() -> None:
     for _ in range(50):
         kalman.predict(cov, p)
         kalman.update(mu, cov, np.array([0]), np.array([[10.0, 20.0]]), p)
-    # Spec section 2: Pxx ~ 0.2493, Pyy ~ 0.2485 with W_hat = diag(90, 40), R_hat = 0.25 I.
+    # The released code's steady state: Pxx ~ 0.2493, Pyy ~ 0.2485 with W_hat = diag(90, 40), R_hat = 0.25 I.
     assert cov[0, 0, 0] == pytest.approx(0.2493, abs=1e-4)
     assert cov[0, 1, 1] == pytest.approx(0.2485, abs=1e-4)
     np.testing.assert_allclose(mu[0], [10.0, 20.0])

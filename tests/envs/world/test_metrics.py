@@ -1,4 +1,4 @@
-"""The metric formulas against values computed by hand (paper section 5.1, REFERENCE_SPEC section 7)."""
+"""The metric formulas against values computed by hand (paper section 5.1 and the released eval code)."""
 
 from __future__ import annotations
 
@@ -190,8 +190,8 @@ def test_reference_terms_match_eigh_clipping_for_rotated_covariances() -> None:
 
 
 def test_never_detected_prior_entropy_matches_reference() -> None:
-    # The reference prior P0 = diag(90000, 40000) grows by Q = diag(90, 40) per step; spec 2 / 7.5 give
-    # an average entropy of 13.823 for a never-detected target over an episode.
+    # The reference prior P0 = diag(90000, 40000) grows by Q = diag(90, 40) per step; the released
+    # evaluation reports an average entropy of 13.823 for a never-detected target over an episode.
     t = np.arange(1001.0)
     cov = np.zeros((1001, 1, 2, 2))
     cov[:, 0, 0, 0] = 90000.0 + 90.0 * t

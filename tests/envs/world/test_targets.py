@@ -8,7 +8,7 @@ from lerobot_matt.envs.world.targets import NOISE_BLOCK, TargetNoise, draw_sigma
 
 
 def _reference_walk(start: np.ndarray, sigma: tuple[float, float], seeds: list, free: np.ndarray, steps: int):
-    """Spec 1.5 written plainly: float32 pose, normal(0, [sx, sy, 0], size=3) per step, clip, revert."""
+    """The released walk, plainly: float32 pose, normal(0, [sx, sy, 0], size=3) per step, clip, revert."""
     h, w = free.shape
     rngs = [np.random.default_rng(s) for s in seeds]
     poses = [np.array([x, y, 0.0], dtype=np.float32) for x, y in start]

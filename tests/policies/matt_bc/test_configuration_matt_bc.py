@@ -58,7 +58,8 @@ def test_missing_and_misshaped_features_are_named(make_config: Make) -> None:
     assert OBS_EGO_MAP in str(err.value) and OBS_TARGET_MASK in str(err.value)
     cfg = make_config(use_map_encoder=False)
     cfg.input_features = {k: v for k, v in cfg.input_features.items() if k != OBS_EGO_MAP}
-    cfg.validate_features()  # the ablation needs no ego map
+    assert cfg.validate_features() is None  # the ablation needs no ego map
+    assert OBS_EGO_MAP not in cfg.observation_keys
     cfg.output_features = {}
     with pytest.raises(ValueError, match=f"'{ACTION}' is missing"):
         cfg.validate_features()

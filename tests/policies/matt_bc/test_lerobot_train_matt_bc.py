@@ -13,18 +13,7 @@ import torch
 
 from lerobot_matt._registration import GYM_ID
 
-TINY_FLAGS = [
-    "--policy.map_stem_channels=[8,8,8]",
-    "--policy.map_embed_dim=16",
-    "--policy.map_n_heads=2",
-    "--policy.map_n_layers=1",
-    "--policy.map_n_features=8",
-    "--policy.target_embed_dim=16",
-    "--policy.target_n_heads=2",
-    "--policy.target_ff_dim=32",
-    "--policy.cond_dim=16",
-    "--policy.head_hidden_dims=[32]",
-]
+from ..conftest import tiny_cli_flags
 
 
 @pytest.mark.slow
@@ -38,14 +27,14 @@ def test_lerobot_train_two_steps_and_drive_the_env(tiny_dataset: Callable[..., P
         sys.executable,
         "-m",
         "lerobot.scripts.lerobot_train",
-        "--dataset.repo_id=local/matt_bc_tiny",
+        "--dataset.repo_id=local/matt_tiny",
         f"--dataset.root={root}",
         "--policy.type=matt_bc",
         "--policy.device=cpu",
         "--policy.n_obs_steps=2",
         "--policy.horizon=4",
         "--policy.n_action_steps=2",
-        *TINY_FLAGS,
+        *tiny_cli_flags("matt_bc"),
         "--steps=2",
         "--batch_size=2",
         "--num_workers=0",

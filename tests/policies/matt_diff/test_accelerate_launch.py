@@ -11,12 +11,17 @@ import json
 import os
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 import torch
 
-from .test_lerobot_integration import BIN, TINY_CLI  # the tiny policy of the e2e test
+from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
+
+from ..conftest import build_expert_dataset, fixed_observation, tiny_cli_flags
+
+BIN = Path(sys.executable).parent
 
 PROBE = """
 import atexit, os, sys
@@ -38,23 +43,7 @@ atexit.register(_report)
 
 @pytest.mark.slow
 def test_accelerate_two_cpu_processes_train_save_once_and_load(tmp_path: Path) -> None:
-    pytest.importorskip("accelerate")
-    from lerobot_matt.dataset_builders.builder import build_dataset
-    from lerobot_matt.dataset_builders.config import BuildConfig
-    from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
-
-    root = tmp_path / "ds"
-    build_dataset(
-        BuildConfig(
-            repo_id="local/acc",
-            root=root,
-            maps=("procedural",),
-            experts=("frontier",),
-            episodes=2,
-            max_steps=24,
-        ),
-        progress=False,
-    )
+    root = build_expert_dataset(tmp_path / "ds", "local/acc")
     (tmp_path / "probe").mkdir()
     (tmp_path / "probe" / "sitecustomize.py").write_text(PROBE)
     env = {
@@ -87,14 +76,15 @@ def test_accelerate_two_cpu_processes_train_save_once_and_load(tmp_path: Path) -
         "--num_workers=0",
         "--log_freq=1",
         "--wandb.enable=false",
-        *TINY_CLI,
+        *tiny_cli_flags("matt_diff"),
         f"--output_dir={out}",
     ]
     proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=400)
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0, log[-6000:]
 
-    probes = sorted(re.findall(r"PROBE rank=(\d) known=(\w+) patch=(\w+)", log))
+    # The two processes' lines may interleave without a newline between them.
+    probes = sorted(re.findall(r"PROBE rank=(\d) known=(True|False) patch=(True|False)", log))
     assert probes == [("0", "True", "True"), ("1", "True", "True")], log[-3000:]
     assert "Effective batch size: 2 x 2 = 4" in log
     assert log.count("Checkpoint policy after step 3") == 1  # only the main process saves
@@ -104,14 +94,7 @@ def test_accelerate_two_cpu_processes_train_save_once_and_load(tmp_path: Path) -
 
     policy = MattDiffPolicy.from_pretrained(out / "checkpoints" / "last" / "pretrained_model")
     policy.eval()
-    g = torch.Generator().manual_seed(0)
-    batch = {
-        "observation.state": torch.tensor([[100.0, 80.0, 0.3]]),
-        "observation.targets": torch.rand(1, 6, 5, generator=g) * 100,
-        "observation.target_mask": torch.ones(1, 6),
-        "observation.ego_map": torch.rand(1, 4, 128, 128, generator=g),
-    }
     policy.reset()
     with torch.no_grad():
-        action = policy.select_action(batch)
+        action = policy.select_action(fixed_observation())
     assert action.shape == (1, 2) and torch.isfinite(action).all()

@@ -6,7 +6,12 @@ from lerobot.configs import FeatureType, PolicyFeature, PreTrainedConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
-from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
+from lerobot_matt.policies.matt_diff.features import (
+    OBS_EGO_MAP,
+    OBS_TARGET_MASK,
+    OBS_TARGETS,
+    OBSERVATION_KEYS,
+)
 from lerobot_matt.policies.matt_diff.presets import PRESET_NAMES, policy_kwargs, preset_path
 
 
@@ -22,7 +27,16 @@ def test_delta_indices_follow_horizons(make_config: Callable[..., MattDiffConfig
 
 
 def test_valid_features_pass(make_config: Callable[..., MattDiffConfig]) -> None:
-    make_config().validate_features()
+    cfg = make_config()
+    assert cfg.validate_features() is None  # no ValueError
+    assert cfg.observation_keys == OBSERVATION_KEYS
+    assert set(cfg.observation_keys) == set(cfg.input_features)
+    assert cfg.expected_input_shapes() == {
+        OBS_STATE: "(3,)",
+        OBS_TARGETS: "(K, 5)",
+        OBS_TARGET_MASK: "(K,)",
+        OBS_EGO_MAP: "(4, 128, 128)",
+    }
 
 
 @pytest.mark.parametrize(
@@ -40,9 +54,7 @@ def test_missing_feature_names_feature_and_shape(
     key: str,
     expected: str,
 ) -> None:
-    feats = make_policy_features()
-    feats.pop(key)
-    cfg = make_config(input_features=feats)
+    cfg = make_config(input_features=make_policy_features(drop=(key,)))
     with pytest.raises(
         ValueError, match=re.escape(f"missing input feature '{key}' (expected shape {expected}")
     ):
@@ -74,9 +86,14 @@ def test_wrong_shape_names_feature_and_shape(
 def test_ablation_does_not_need_the_map(
     make_policy_features: Callable[..., dict], make_config: Callable[..., MattDiffConfig]
 ) -> None:
-    feats = make_policy_features()
-    feats.pop(OBS_EGO_MAP)
-    make_config(input_features=feats, use_map_encoder=False).validate_features()
+    cfg = make_config(input_features=make_policy_features(drop=(OBS_EGO_MAP,)), use_map_encoder=False)
+    assert cfg.validate_features() is None  # no ValueError without the ego map feature
+    assert OBS_EGO_MAP not in cfg.observation_keys
+    assert OBS_EGO_MAP not in cfg.expected_input_shapes()
+    assert cfg.frame_encoder_config().map_encoder is None
+    # With the map encoder the same features are rejected, naming the ego map.
+    with pytest.raises(ValueError, match=f"missing input feature '{OBS_EGO_MAP}'"):
+        make_config(input_features=cfg.input_features).validate_features()
 
 
 def test_wrong_action_shape(make_config: Callable[..., MattDiffConfig]) -> None:

@@ -18,17 +18,10 @@ from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MAS
 from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
 from lerobot_matt.policies.matt_diff.presets import preset_path
 
+from ..conftest import TINY, build_expert_dataset, fixed_observation, tiny_cli_flags
+
 BIN = Path(sys.executable).parent
 ENV = {**os.environ, "HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
-TINY_CLI = [
-    "--policy.map_stem_channels=[8,8,8]",
-    "--policy.map_embed_dim=16",
-    "--policy.map_n_heads=2",
-    "--policy.map_n_layers=1",
-    "--policy.target_embed_dim=16",
-    "--policy.down_dims=[16,32]",
-    "--policy.num_inference_steps=2",
-]
 
 
 def run(cmd: list[str], cwd: Path) -> None:
@@ -36,24 +29,24 @@ def run(cmd: list[str], cwd: Path) -> None:
     assert proc.returncode == 0, f"{cmd[0]} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-6000:]}"
 
 
-def test_make_policy_from_dataset_metadata(synthetic_dataset: Callable[..., Path]) -> None:
-    root = synthetic_dataset()
-    meta = LeRobotDatasetMetadata("local/matt_synthetic", root=root)
+def test_make_policy_from_dataset_metadata(tiny_dataset: Callable[..., Path]) -> None:
+    root = tiny_dataset()
+    meta = LeRobotDatasetMetadata("local/matt_tiny", root=root)
     policy = make_policy(MattDiffConfig(device="cpu", safe_sampling=False), ds_meta=meta)
     assert isinstance(policy, MattDiffPolicy)
     assert policy.config.input_features[OBS_EGO_MAP].type is FeatureType.STATE
 
 
-def test_safe_sampling_needs_recorded_dynamics(synthetic_dataset: Callable[..., Path]) -> None:
+def test_safe_sampling_needs_recorded_dynamics(tiny_dataset: Callable[..., Path]) -> None:
     # The synthetic stand-in world records no env parameters, so safe sampling cannot know the dynamics.
-    meta = LeRobotDatasetMetadata("local/matt_synthetic", root=synthetic_dataset())
+    meta = LeRobotDatasetMetadata("local/matt_tiny", root=tiny_dataset())
     with pytest.raises(ValueError, match=r"safe_sampling needs \['safe_max_step_px', 'safe_momentum'"):
         make_policy(MattDiffConfig(device="cpu"), ds_meta=meta)
 
 
-def test_dataset_without_a_feature_fails_at_construction(synthetic_dataset: Callable[..., Path]) -> None:
-    root = synthetic_dataset(drop=OBS_TARGET_MASK)
-    meta = LeRobotDatasetMetadata("local/matt_synthetic", root=root)
+def test_dataset_without_a_feature_fails_at_construction(tiny_dataset: Callable[..., Path]) -> None:
+    root = tiny_dataset(drop=OBS_TARGET_MASK)
+    meta = LeRobotDatasetMetadata("local/matt_tiny", root=root)
     with pytest.raises(
         ValueError, match=r"missing input feature 'observation.target_mask' \(expected shape \(K,\)"
     ):
@@ -62,22 +55,7 @@ def test_dataset_without_a_feature_fails_at_construction(synthetic_dataset: Call
 
 @pytest.mark.slow
 def test_build_train_eval_with_lerobot_tools(tmp_path: Path) -> None:
-    pytest.importorskip("lerobot_matt.envs.tracking_env", reason="the tracking env is not in this checkout")
-    from lerobot_matt.dataset_builders.builder import build_dataset
-    from lerobot_matt.dataset_builders.config import BuildConfig
-
-    root = tmp_path / "ds"
-    build_dataset(
-        BuildConfig(
-            repo_id="local/e2e",
-            root=root,
-            maps=("procedural",),
-            experts=("frontier",),
-            episodes=2,
-            max_steps=24,
-        ),
-        progress=False,
-    )
+    root = build_expert_dataset(tmp_path / "ds", "local/e2e")
     common = ["--dataset.repo_id=local/e2e", f"--dataset.root={root}", "--steps=2", "--batch_size=4"]
     common += ["--num_workers=0", "--log_freq=1", "--wandb.enable=false"]
     run(
@@ -87,7 +65,7 @@ def test_build_train_eval_with_lerobot_tools(tmp_path: Path) -> None:
             "--policy.device=cpu",
             "--policy.push_to_hub=false",
             *common,
-            *TINY_CLI,
+            *tiny_cli_flags("matt_diff"),
             f"--output_dir={tmp_path / 'train'}",
         ],
         tmp_path,
@@ -100,13 +78,14 @@ def test_build_train_eval_with_lerobot_tools(tmp_path: Path) -> None:
             str(BIN / "lerobot-train"),
             f"--config_path={preset_path('cpu')}",
             *common,
-            *TINY_CLI,
+            *tiny_cli_flags("matt_diff"),
             f"--output_dir={tmp_path / 'train_preset'}",
         ],
         tmp_path,
     )
     saved = json.loads((tmp_path / "train_preset/checkpoints/last/pretrained_model/config.json").read_text())
-    assert saved["type"] == "matt_diff" and saved["num_inference_steps"] == 2
+    assert saved["type"] == "matt_diff"
+    assert saved["num_inference_steps"] == TINY["matt_diff"]["num_inference_steps"]
 
     run(
         [
@@ -144,12 +123,7 @@ def test_build_train_eval_with_lerobot_tools(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr[-3000:]
     fresh = torch.tensor(json.loads(proc.stdout.strip().splitlines()[-1]))
     local = MattDiffPolicy.from_pretrained(ckpt)
-    g = torch.Generator().manual_seed(0)
-    batch = {
-        "observation.state": torch.tensor([[100.0, 80.0, 0.3]]),
-        "observation.targets": torch.rand(1, 6, 5, generator=g) * 100,
-        "observation.target_mask": torch.ones(1, 6),
-        "observation.ego_map": torch.rand(1, 4, 128, 128, generator=g),
-    }
     torch.manual_seed(7)
-    torch.testing.assert_close(local.predict_action_chunk(batch).flatten(), fresh, rtol=0, atol=0)
+    torch.testing.assert_close(
+        local.predict_action_chunk(fixed_observation()).flatten(), fresh, rtol=0, atol=0
+    )

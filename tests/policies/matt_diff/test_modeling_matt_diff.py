@@ -193,9 +193,7 @@ def test_ablation_without_map(
     make_window: Callable,
     make_frame: Frame,
 ) -> None:
-    feats = make_policy_features()
-    feats.pop(OBS_EGO_MAP)
-    cfg = make_config(input_features=feats, use_map_encoder=False)
+    cfg = make_config(input_features=make_policy_features(drop=(OBS_EGO_MAP,)), use_map_encoder=False)
     policy = build(cfg)
     assert policy.diffusion.frame_encoder.map_encoder is None
     assert not any("map_encoder" in k for k in policy.state_dict())
@@ -259,7 +257,7 @@ def test_paper_preset_has_about_83m_parameters(make_config: Callable[..., MattDi
     with torch.device("meta"):
         policy = MattDiffPolicy(cfg)
     n = sum(p.numel() for p in policy.parameters())
-    # REFERENCE_SPEC section 4: ~82.9 M in the authors' network.
+    # The authors' network has ~82.9 M parameters.
     assert 80e6 < n < 86e6, n
     assert policy.config.n_obs_steps == 6 and policy.diffusion.unet is not None
     assert OBS_STATE in cfg.input_features and ACTION in cfg.output_features

@@ -24,7 +24,7 @@ from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MAS
 from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
 from lerobot_matt.policies.matt_diff.safe_sampling import SafetyDynamics, select_chunk
 
-from .conftest import SAFE_DYNAMICS
+from ..conftest import SAFE_DYNAMICS
 
 CORRIDOR_HALF_WIDTH = 7  # a 14 px corridor: 4.5 px of lateral play for the 5 px footprint
 

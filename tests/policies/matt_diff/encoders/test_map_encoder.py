@@ -56,7 +56,7 @@ def test_config_validation(kwargs: dict, field: str) -> None:
 
 
 def test_paper_size_matches_reference_parameter_count() -> None:
-    # REFERENCE_SPEC section 4: the authors' map encoder has 5.70 M parameters.
+    # The authors' map encoder has 5.70 M parameters.
     n = sum(p.numel() for p in MapEncoder(MapEncoderConfig()).parameters())
     assert abs(n - 5.70e6) / 5.70e6 < 0.02
 

@@ -15,7 +15,7 @@ import pytest
 from lerobot_matt.cli.main import main
 from lerobot_matt.dataset_builders.builder import BuildInterrupted, build_dataset
 from lerobot_matt.dataset_builders.config import BuildConfig
-from lerobot_matt.dataset_builders.merge import MergeError, merge_shards
+from lerobot_matt.dataset_builders.merge_datasets import MergeError, merge_shards
 from lerobot_matt.dataset_builders.provenance import BUILD_META, EPISODES_META, read_jsonl
 from lerobot_matt.dataset_builders.store import DatasetStore
 

@@ -12,7 +12,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot_matt._registration import GYM_ID
 from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.experts import make_expert
-from lerobot_matt.dataset_builders.experts.view import ExpertView
+from lerobot_matt.dataset_builders.experts.expert_view import ExpertView
 from lerobot_matt.dataset_builders.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS, decode_ego_map
 from lerobot_matt.dataset_builders.plan import make_plan
 from lerobot_matt.dataset_builders.provenance import EPISODES_META, read_jsonl

@@ -11,8 +11,8 @@ import pytest
 
 from lerobot_matt.envs.world import metrics as M
 from lerobot_matt.evaluation.env_factory import make_eval_env
+from lerobot_matt.evaluation.evaluation_episode import run_evaluation_episode
 from lerobot_matt.evaluation.methods import StationaryMethod
-from lerobot_matt.evaluation.rollout import run_episode
 
 
 class RandomWalk:
@@ -31,8 +31,8 @@ def tiny_env(make_tiny_map: Callable[[int], Path]) -> gym.Env:
 
 
 def test_same_seed_same_targets_for_every_method(tiny_env: gym.Env) -> None:
-    a = run_episode(tiny_env, StationaryMethod(), method_name="a", seed=5, episode=0, max_steps=60)
-    b = run_episode(tiny_env, RandomWalk(), method_name="b", seed=5, episode=0, max_steps=60)
+    a = run_evaluation_episode(tiny_env, StationaryMethod(), method_name="a", seed=5, episode=0, max_steps=60)
+    b = run_evaluation_episode(tiny_env, RandomWalk(), method_name="b", seed=5, episode=0, max_steps=60)
     np.testing.assert_array_equal(a.exists, b.exists)
     n = min(a.n_steps, b.n_steps) + 1
     np.testing.assert_array_equal(a.target_pos[:n], b.target_pos[:n])
@@ -40,7 +40,7 @@ def test_same_seed_same_targets_for_every_method(tiny_env: gym.Env) -> None:
 
 
 def test_record_shapes_and_metrics_agree_with_env_info(tiny_env: gym.Env) -> None:
-    rec = run_episode(
+    rec = run_evaluation_episode(
         tiny_env, RandomWalk(), method_name="r", seed=2, episode=0, max_steps=60, snapshot_steps=(30,)
     )
     t = rec.n_steps + 1
@@ -60,12 +60,12 @@ def test_record_shapes_and_metrics_agree_with_env_info(tiny_env: gym.Env) -> Non
 
 
 def test_never_detect_uses_the_env_prior(tiny_env: gym.Env) -> None:
-    rec = run_episode(
+    rec = run_evaluation_episode(
         tiny_env, StationaryMethod(), method_name="n", seed=8, episode=0, max_steps=60, prior_only=True
     )
     assert not rec.detected.any() and not rec.detected_now.any()
     # Empty slots are never updated by the env, so they hold exactly the prior that prior_only writes.
-    raw = run_episode(tiny_env, RandomWalk(), method_name="r", seed=8, episode=0, max_steps=60)
+    raw = run_evaluation_episode(tiny_env, RandomWalk(), method_name="r", seed=8, episode=0, max_steps=60)
     empty = ~raw.exists[0]
     assert empty.any(), "pick a seed with fewer targets than slots"
     np.testing.assert_allclose(rec.cov[:, empty], raw.cov[: rec.cov.shape[0], empty])

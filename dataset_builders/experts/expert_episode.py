@@ -1,6 +1,6 @@
 """Run an expert in the tracking env for one episode and collect its ``EpisodeStats``.
 
-``run_episode`` takes any env with the ``lerobot_matt/Tracking-v0`` API (``reset(seed=...)``, ``step``,
+``run_expert_episode`` takes any env with the ``lerobot_matt/Tracking-v0`` API (``reset(seed=...)``, ``step``,
 ``info["collided"]``, ``env.unwrapped.world_state`` / ``occupancy`` / ``params``). ``WorldEnv`` is a
 minimal stand-in over the pure world functions (no ego map), used for quick checks and as the
 benchmark's ``--backend world``.
@@ -16,11 +16,11 @@ import numpy as np
 
 from .base import Expert
 from .episode_stats import EpisodeRecorder, EpisodeStats, redetections, visible_after_first
-from .view import ExpertView
+from .expert_view import ExpertView
 
 
 class WorldEnv:
-    """Gym-like wrapper of ``reset_world`` / ``step_world`` exposing what ``run_episode`` needs."""
+    """Gym-like wrapper of ``reset_world`` / ``step_world`` exposing what ``run_expert_episode`` needs."""
 
     def __init__(self, occupancy: Any, params: Any) -> None:
         self.occupancy = occupancy
@@ -54,7 +54,7 @@ def reachable_region(free: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return labels == lab if lab else np.asarray(free, dtype=bool)
 
 
-def run_episode(expert: Expert, env: Any, seed: int, steps: int, map_name: str = "") -> EpisodeStats:
+def run_expert_episode(expert: Expert, env: Any, seed: int, steps: int, map_name: str = "") -> EpisodeStats:
     """One episode of ``steps`` steps; the expert's Generator is seeded with ``seed`` as well."""
     t_start, c_start = time.perf_counter(), time.thread_time()
     env.reset(seed=seed)

@@ -1,9 +1,9 @@
-"""Expert rollouts in ``lerobot_matt/Tracking-v0`` as ``EpisodeRecord``s (run inside worker processes).
+"""Expert rollouts in ``lerobot_matt/Tracking-v0`` as ``DatasetEpisode``s (run inside worker processes).
 
-One ``RolloutSource`` lives in each worker: it owns the gym envs (one per map file, one for procedural
+One ``ExpertEpisodeSource`` lives in each worker: it owns the gym envs (one per map file, one for procedural
 maps) and the experts (whose planning grids and OMPL planners are reused across episodes on one map).
 OMPL objects are not picklable, so nothing here is ever sent between processes; only the finished
-``EpisodeRecord`` (numpy arrays and plain dicts) travels back to the writer.
+``DatasetEpisode`` (numpy arrays and plain dicts) travels back to the writer.
 """
 
 from __future__ import annotations
@@ -13,19 +13,11 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_matt._registration import GYM_ID
 from lerobot_matt.dataset_builders.config import PROCEDURAL, BuildConfig
-from lerobot_matt.dataset_builders.episode import EpisodeRecord
-from lerobot_matt.dataset_builders.features import (
-    NEXT_DONE,
-    NEXT_REWARD,
-    OBS_EGO_MAP,
-    OBS_TARGET_MASK,
-    OBS_TARGETS,
-    encode_ego_map,
-)
+from lerobot_matt.dataset_builders.dataset_episode import COLUMNS, DatasetEpisode, stack_frames
+from lerobot_matt.dataset_builders.features import encode_ego_map
 from lerobot_matt.dataset_builders.perturbation import near_wall_start, plan_episode, repair_stop_labels
 from lerobot_matt.dataset_builders.plan import EpisodeSpec
 
@@ -44,7 +36,7 @@ def env_params(config: BuildConfig) -> dict[str, Any]:
         env.close()
 
 
-class RolloutSource:
+class ExpertEpisodeSource:
     """Generates the episodes of one build, one at a time, in the calling process."""
 
     def __init__(self, config: BuildConfig) -> None:
@@ -73,8 +65,8 @@ class RolloutSource:
             self._driver = PolicyDriver(self.config.dagger)
         return self._driver
 
-    def generate(self, spec: EpisodeSpec) -> EpisodeRecord:
-        from lerobot_matt.dataset_builders.experts.view import ExpertView
+    def generate(self, spec: EpisodeSpec) -> DatasetEpisode:
+        from lerobot_matt.dataset_builders.experts.expert_view import ExpertView
 
         env = self._env(spec.map_spec)
         options: dict[str, Any] | None = (
@@ -103,9 +95,7 @@ class RolloutSource:
         driver = self._policy_driver() if self.config.dagger.active else None
         if driver is not None:
             driver.reset(spec.episode_seed)
-        cols: dict[str, list[np.ndarray]] = {
-            k: [] for k in ("state", "targets", "mask", "ego", "action", "r")
-        }
+        cols: dict[str, list[np.ndarray]] = {k: [] for k in COLUMNS}
         end_reason = "max_steps"
         done = False
         collisions = 0
@@ -135,18 +125,7 @@ class RolloutSource:
             )
         cols = {k: v[:keep] for k, v in cols.items()}
         cols["action"] = list(actions[:keep])
-        length = len(cols["action"])
-        dones = np.zeros((length, 1), dtype=bool)
-        dones[-1] = True  # the last frame ends the episode (terminated, truncated or max_steps)
-        frames = {
-            OBS_STATE: np.stack(cols["state"]).astype(np.float32),
-            OBS_TARGETS: np.stack(cols["targets"]).astype(np.float32),
-            OBS_TARGET_MASK: np.stack(cols["mask"]).astype(np.float32),
-            OBS_EGO_MAP: np.stack(cols["ego"]),
-            ACTION: np.stack(cols["action"]),
-            NEXT_REWARD: np.stack(cols["r"]),
-            NEXT_DONE: dones,
-        }
+        frames = stack_frames(cols)
         ws = u.world_state
         provenance = {
             "source": "env",
@@ -166,4 +145,4 @@ class RolloutSource:
             "stop_labels_repaired": repaired,
             "stop_frames_dropped": dropped,
         }
-        return EpisodeRecord(spec=spec, frames=frames, provenance=provenance)
+        return DatasetEpisode(spec=spec, frames=frames, provenance=provenance)

@@ -10,8 +10,8 @@ import gymnasium as gym
 import numpy as np
 
 from lerobot_matt.envs.world import kalman
-from lerobot_matt.evaluation.methods import Method
-from lerobot_matt.evaluation.record import EpisodeRecord, RecordBuilder, Snapshot
+from lerobot_matt.evaluation.evaluation_record import EvaluationRecord, EvaluationRecordBuilder, Snapshot
+from lerobot_matt.evaluation.method_protocol import Method
 
 
 def _row(base: Any, info: dict[str, Any], reward: float) -> dict[str, Any]:
@@ -47,11 +47,12 @@ def _snapshot(base: Any, row: dict[str, Any], step: int) -> Snapshot:
     )
 
 
-def apply_prior_only(record: EpisodeRecord, base: Any) -> EpisodeRecord:
+def apply_prior_only(record: EvaluationRecord, base: Any) -> EvaluationRecord:
     """Replace the beliefs by the Kalman prior predicted t times and drop every detection.
 
-    This is the ``never_detect`` reference row (spec 7.5): what the metrics say about an agent that never
-    sees anything, computed with the env's own prior and hypothesised process noise.
+    This is the ``never_detect`` reference row (the released evaluation's own baseline row): what the
+    metrics say about an agent that never sees anything, computed with the env's own prior and
+    hypothesised process noise.
     """
     params = base.params.kalman
     occupancy = base.occupancy
@@ -82,7 +83,7 @@ def apply_prior_only(record: EpisodeRecord, base: Any) -> EpisodeRecord:
     return record
 
 
-def run_episode(
+def run_evaluation_episode(
     env: gym.Env,
     method: Method,
     *,
@@ -92,7 +93,7 @@ def run_episode(
     max_steps: int,
     snapshot_steps: Collection[int] = (),
     prior_only: bool = False,
-) -> EpisodeRecord:
+) -> EvaluationRecord:
     """One episode: ``env.reset(seed=seed)``, then ``max_steps`` steps or until the env ends it.
 
     The spawn state is recorded as timestep 0 (the reference records it too), so a full episode has
@@ -103,7 +104,7 @@ def run_episode(
     obs, info = env.reset(seed=seed)
     method.reset(seed)
     base: Any = env.unwrapped  # a TrackingEnv (world_state, occupancy, params)
-    builder = RecordBuilder()
+    builder = EvaluationRecordBuilder()
     wanted = set(int(s) for s in snapshot_steps)
     row = _row(base, info, 0.0)
     builder.append(**row)

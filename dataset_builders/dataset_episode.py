@@ -1,4 +1,4 @@
-"""``EpisodeRecord``: one finished episode as stacked feature arrays, made in a worker process.
+"""``DatasetEpisode``: one finished episode as stacked feature arrays, made in a worker process.
 
 The worker also computes the per-episode statistics of the user features, so the single writer
 process does not spend its time on them (``fast_write.py``): LeRobot's own ``compute_episode_stats``
@@ -10,18 +10,31 @@ from one 256-bin histogram per channel (0.1 ms per frame). This deliberately dif
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from lerobot.datasets.compute_stats import DEFAULT_QUANTILES, compute_episode_stats
+from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_matt.dataset_builders.features import EGO_LEVELS, OBS_EGO_MAP, decode_ego_map_np
+from lerobot_matt.dataset_builders.features import (
+    EGO_LEVELS,
+    NEXT_DONE,
+    NEXT_REWARD,
+    OBS_EGO_MAP,
+    OBS_TARGET_MASK,
+    OBS_TARGETS,
+    decode_ego_map_np,
+)
 from lerobot_matt.dataset_builders.plan import EpisodeSpec
+
+# The per-step columns an episode source collects; ``stack_frames`` turns them into the feature arrays.
+COLUMNS = ("state", "targets", "mask", "ego", "action", "r")
 
 
 @dataclass
-class EpisodeRecord:
+class DatasetEpisode:
     """Attributes:
     spec: the planned episode.
     frames: feature name -> (T, *shape) array with the feature's dtype.
@@ -45,6 +58,25 @@ class EpisodeRecord:
         return out
 
 
+def stack_frames(columns: Mapping[str, Sequence[np.ndarray]]) -> dict[str, np.ndarray]:
+    """The feature arrays of an episode from its per-step ``COLUMNS`` (``ego`` already uint8 codes).
+
+    Every frame is an observation and the action taken there; the last frame ends the episode
+    (``next.done``), whether it terminated, was truncated or ran to ``max_steps``.
+    """
+    done = np.zeros((len(columns["action"]), 1), dtype=bool)
+    done[-1] = True
+    return {
+        OBS_STATE: np.stack(columns["state"]).astype(np.float32),
+        OBS_TARGETS: np.stack(columns["targets"]).astype(np.float32),
+        OBS_TARGET_MASK: np.stack(columns["mask"]).astype(np.float32),
+        OBS_EGO_MAP: np.stack(columns["ego"]),
+        ACTION: np.stack(columns["action"]),
+        NEXT_REWARD: np.stack(columns["r"]),
+        NEXT_DONE: done,
+    }
+
+
 def check_frames(frames: dict[str, np.ndarray], features: dict[str, dict[str, Any]]) -> int:
     """Validate keys, dtypes and shapes against the feature spec; returns the episode length."""
     if set(frames) != set(features):
@@ -61,7 +93,7 @@ def check_frames(frames: dict[str, np.ndarray], features: dict[str, dict[str, An
     return next(iter(lengths.values()))
 
 
-def with_stats(record: EpisodeRecord, features: dict[str, dict[str, Any]]) -> EpisodeRecord:
+def with_stats(record: DatasetEpisode, features: dict[str, dict[str, Any]]) -> DatasetEpisode:
     """Fill ``record.stats`` exactly as ``DatasetWriter.save_episode`` would compute them."""
     check_frames(record.frames, features)
     data = {}

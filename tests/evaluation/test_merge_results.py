@@ -15,7 +15,7 @@ from PIL import Image
 
 from lerobot_matt.cli.main import main
 from lerobot_matt.evaluation.config import EvaluateConfig, EvaluationInputError, parse_methods
-from lerobot_matt.evaluation.merge import merge_runs
+from lerobot_matt.evaluation.merge_results import merge_runs
 from lerobot_matt.evaluation.runner import evaluate
 
 

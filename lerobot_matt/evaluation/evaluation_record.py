@@ -26,7 +26,7 @@ class Snapshot:
 
 
 @dataclass
-class EpisodeRecord:
+class EvaluationRecord:
     """Per-timestep arrays of one episode; index 0 is the spawn state after ``reset``, T = steps + 1.
 
     Attributes:
@@ -63,8 +63,8 @@ class EpisodeRecord:
         return int(self.pose.shape[0]) - 1
 
 
-class RecordBuilder:
-    """Accumulates one timestep at a time; ``build`` stacks the lists into an ``EpisodeRecord``."""
+class EvaluationRecordBuilder:
+    """Accumulates one timestep at a time; ``build`` stacks the lists into an ``EvaluationRecord``."""
 
     _KEYS = (
         "target_pos",
@@ -87,15 +87,15 @@ class RecordBuilder:
     def append(self, **values: np.ndarray | float | bool) -> None:
         missing = set(self._KEYS) - set(values)
         if missing:
-            raise ValueError(f"RecordBuilder.append lacks {sorted(missing)}")
+            raise ValueError(f"EvaluationRecordBuilder.append lacks {sorted(missing)}")
         for key in self._KEYS:
             self._rows[key].append(np.array(values[key], copy=True))
 
     def build(
         self, method: str, seed: int, episode: int, terminated: bool, truncated: bool, wall_s: float
-    ) -> EpisodeRecord:
+    ) -> EvaluationRecord:
         stacked = {key: np.stack(rows) for key, rows in self._rows.items()}
-        return EpisodeRecord(
+        return EvaluationRecord(
             method=method,
             seed=seed,
             episode=episode,
