@@ -34,9 +34,10 @@ demo: $(STAMP)
 clean:
 	rm -rf $(VENV) outputs .pytest_cache .mypy_cache .ruff_cache
 
-# The paper's comparison on this repository's code (README, "Reproducing the paper's Table"): expert
-# dataset on the four training maps, matt_diff / w/o map / BC / DQN, evaluation on the held-out map.
-# Needs ../shared/maps (MAPS=...). Sizes are those of the README's run on 2 CPU cores; raise them on a GPU.
+# The paper's comparison on this repository's code (docs/evaluation.md, "Reproducing the paper's
+# comparison"): expert dataset on the four training maps, matt_diff / w/o map / BC / DQN, evaluation on
+# the held-out map. Needs the paper's floor plans (MAPS=...). Sizes are those of the 2-core CPU run in
+# docs/benchmarks.md ("The paper's Table on the training maps"); raise them on a GPU.
 MAPS ?= ../shared/maps
 OUT ?= outputs/paper
 TRAIN_MAPS = $(MAPS)/train_map_0.png $(MAPS)/train_map_1.png $(MAPS)/train_map_2.png $(MAPS)/train_map_3.png

@@ -16,13 +16,14 @@ checkpoint.
 from __future__ import annotations
 
 import hashlib
-import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from lerobot_matt.envs.world import validation as check
 
 # Salt of the expert-mix Generator (differs from the perturbation's, so the two streams never coincide).
 _SALT = 0xDA66
@@ -46,8 +47,7 @@ class DaggerConfig:
         if self.policy is not None and (not isinstance(self.policy, str) or not self.policy):
             raise ValueError(f"DaggerConfig.policy must be a checkpoint path or None, got {self.policy!r}")
         value = self.expert_mix
-        if not isinstance(value, int | float) or not math.isfinite(value) or not 0.0 <= value < 1.0:
-            raise ValueError(f"DaggerConfig.expert_mix must be in [0, 1), got {value!r}")
+        check.in_range("DaggerConfig", "expert_mix", value, 0.0, 1.0, high_open=True)
         if self.policy is None and value != 0.0:
             raise ValueError(f"DaggerConfig.expert_mix={value!r} needs DaggerConfig.policy")
         if self.policy is not None:

@@ -1,9 +1,9 @@
 """Scoped speed-ups of LeRobot's ``save_episode`` for the builder's single writer process.
 
-Measured on a 200-frame episode (README): 1.3 s in ``save_episode``, of which ``embed_images``
-(a per-row ``datasets.map`` that is a no-op without image features) took 0.53 s, the episode statistics
-0.35 s and the ``datasets`` fingerprint (hashing the whole in-memory episode table) 0.2 s. Inside
-:func:`fast_save_episode` only:
+Measured on a 200-frame episode (docs/benchmarks.md, "Build throughput"): 1.3 s in ``save_episode``,
+of which ``embed_images`` (a per-row ``datasets.map`` that is a no-op without image features) took
+0.53 s, the episode statistics 0.35 s and the ``datasets`` fingerprint (hashing the whole in-memory
+episode table) 0.2 s. Inside :func:`fast_save_episode` only:
 
 * ``embed_images`` is skipped when the dataset has no image/video feature (it would change nothing);
 * the statistics of the user features come from the worker (``episode.with_stats``); LeRobot still

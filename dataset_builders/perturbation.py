@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.envs.world.agent import footprint_collides
 
 # Labels below this norm are "stops": a planner that found no path, not a deliberate slow approach
@@ -50,19 +51,16 @@ class PerturbationConfig:
     near_wall_max_px: float = 8.0
 
     def __post_init__(self) -> None:
-        for name in ("action_noise_std", "near_wall_max_px"):
-            value = getattr(self, name)
-            if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"PerturbationConfig.{name} must be a finite number >= 0, got {value!r}")
-        if not 0.0 <= self.action_noise_correlation < 1.0:
-            raise ValueError(
-                "PerturbationConfig.action_noise_correlation must be in [0, 1), "
-                f"got {self.action_noise_correlation!r}"
-            )
-        for name in ("noisy_episode_fraction", "near_wall_start_fraction"):
-            value = getattr(self, name)
-            if not isinstance(value, int | float) or not 0.0 <= value <= 1.0:
-                raise ValueError(f"PerturbationConfig.{name} must be in [0, 1], got {value!r}")
+        check.each_field(self, check.non_negative, "action_noise_std", "near_wall_max_px")
+        check.in_range(
+            "PerturbationConfig",
+            "action_noise_correlation",
+            self.action_noise_correlation,
+            0.0,
+            1.0,
+            high_open=True,
+        )
+        check.each_field(self, check.probability, "noisy_episode_fraction", "near_wall_start_fraction")
 
     @property
     def active(self) -> bool:

@@ -29,6 +29,7 @@ from lerobot.envs.utils import NEW_ROLLOUT_OPTION, FreezeAfterEpisodeEnd
 from lerobot.utils.constants import ACTION, OBS_PREFIX, OBS_STATE
 
 from lerobot_matt._registration import GYM_ID
+from lerobot_matt.envs.world import validation as check
 
 _PACKAGE, _TASK = GYM_ID.split("/")
 
@@ -151,18 +152,9 @@ class MattTrackingEnvConfig(EnvConfig):
     def __post_init__(self) -> None:
         if self.task != _TASK:
             raise ValueError(f"MattTrackingEnvConfig.task must be {_TASK!r}, got {self.task!r}")
-        if self.episode_length <= 0:
-            raise ValueError(f"MattTrackingEnvConfig.episode_length must be > 0, got {self.episode_length}")
-        if self.n_slots <= 0:
-            raise ValueError(f"MattTrackingEnvConfig.n_slots must be > 0, got {self.n_slots}")
-        if self.ego_map_size <= 0:
-            raise ValueError(f"MattTrackingEnvConfig.ego_map_size must be > 0, got {self.ego_map_size}")
-        if self.video_size < 16:
-            raise ValueError(f"MattTrackingEnvConfig.video_size must be >= 16, got {self.video_size}")
-        if self.render_mode not in ("rgb_array", "none"):
-            raise ValueError(
-                f"MattTrackingEnvConfig.render_mode must be 'rgb_array' or 'none', got {self.render_mode!r}"
-            )
+        check.each_field(self, check.positive_int, "episode_length", "n_slots", "ego_map_size")
+        check.int_at_least("MattTrackingEnvConfig", "video_size", self.video_size, 16)
+        check.one_of("MattTrackingEnvConfig", "render_mode", self.render_mode, ("rgb_array", "none"))
         reserved = {"max_episode_steps", "render_mode"} & set(self.env_kwargs)
         if reserved:
             raise ValueError(

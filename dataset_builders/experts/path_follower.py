@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from lerobot_matt.envs.world import validation as check
+
 from .grid import PlanningGrid
 from .params import FollowerParams
 
@@ -27,8 +29,7 @@ class PathFollower:
     """Follows one polyline at a time; ``set_path`` resets the progress cursor."""
 
     def __init__(self, grid: PlanningGrid, params: FollowerParams, momentum: float) -> None:
-        if not (0.0 <= momentum < 1.0):
-            raise ValueError(f"momentum must be in [0, 1), got {momentum!r}")
+        check.in_range("PathFollower", "momentum", momentum, 0.0, 1.0, high_open=True)
         self.grid = grid
         self.params = params
         self.momentum = momentum

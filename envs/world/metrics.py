@@ -108,7 +108,8 @@ def step_metrics(
     """
     s2 = _check_sigma_bar(sigma_bar_px) ** 2
     # A scalar loop over the K (<= ~10) slots: numpy's per-call overhead makes the vectorised version
-    # ~8x slower at K = 6 (measured, see the README); batch_step_metrics is the vectorised (T, K) form.
+    # ~8x slower at K = 6 (measured: docs/benchmarks.md, "Cost of the metrics"); batch_step_metrics is
+    # the vectorised (T, K) form.
     pos = np.asarray(target_pos, dtype=np.float64).tolist()
     ex = np.asarray(exists, dtype=bool).tolist()
     means = np.asarray(mu, dtype=np.float64).tolist()

@@ -98,3 +98,31 @@ def nested_dataclasses(obj: Any) -> None:
             value = getattr(obj, f.name)
             if not isinstance(value, factory):
                 raise _fail(type(obj).__name__, f.name, f"a {factory.__name__}", value)
+
+
+def attention_sizes(obj: Any, *sizes: str) -> None:
+    """A transformer config: the ``sizes`` fields > 0, ``dim`` divisible by ``n_heads``, ``dropout`` in
+    [0, 1)."""
+    each_field(obj, positive, *sizes)
+    owner = type(obj).__name__
+    if obj.dim % obj.n_heads != 0:
+        raise ValueError(f"{owner}.dim={obj.dim} must be divisible by n_heads={obj.n_heads}")
+    in_range(owner, "dropout", obj.dropout, 0.0, 1.0, high_open=True)
+
+
+def chunk_horizons(
+    owner: str, n_obs_steps: Any, horizon: Any, n_action_steps: Any, first_executed: int
+) -> None:
+    """An action-chunking policy's T_o, horizon and T_a are ints >= 1, and the T_a executed actions, which
+    start at index ``first_executed`` of the predicted horizon, lie inside it."""
+    for name, value in (
+        ("n_obs_steps", n_obs_steps),
+        ("horizon", horizon),
+        ("n_action_steps", n_action_steps),
+    ):
+        positive_int(owner, name, value)
+    if n_action_steps > horizon - first_executed:
+        raise ValueError(
+            f"{owner}.n_action_steps={n_action_steps} must be <= {horizon - first_executed} "
+            f"(horizon={horizon}; the executed actions start at index {first_executed} of it)"
+        )

@@ -14,10 +14,11 @@ if TYPE_CHECKING:
     from lerobot_matt.evaluation.config import EvaluateConfig
 
 EXAMPLE = (
-    "lerobot-matt evaluate --map ../shared/maps/evaluation_map.png --episodes 20 --seeds 57-76 "
+    "lerobot-matt evaluate --map $MAPS/evaluation_map.png --episodes 20 --seeds 57-76 "
     "--methods matt_diff=CKPT,bc=CKPT,dqn=DQN_DIR,frontier,uncertainty,time,stationary,never_detect "
     "--protocol reference --max-steps 1000 --workers 2 --out outputs/eval"
 )
+EXAMPLE_NOTE = "$MAPS: the paper's floor plans, if you have them"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -32,7 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "evaluate",
         help="evaluate methods on the same episodes (paper Table, behaviour metrics, figures)",
-        description=f"{__doc__}\n\nmethods:\n{listing}\n\nexample: {EXAMPLE}",
+        description=f"{__doc__}\n\nmethods:\n{listing}\n\nexample ({EXAMPLE_NOTE}):\n  {EXAMPLE}",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument(

@@ -1,6 +1,7 @@
 """``lerobot-matt perf experts``: run the three experts and report coverage, tracking, collisions, timings.
 
-Example: ``lerobot-matt perf experts --map ../shared/maps/evaluation_map.png --episodes 20 --json``.
+Example: ``lerobot-matt perf experts --map $MAPS/evaluation_map.png --episodes 20 --json``
+(``$MAPS``: the paper's floor plans, if you have them).
 Each ``--map`` is a map spec (``procedural-tight:SEED``, a ``.png``, ...); seeds are ``--seed + i``.
 ``--params default,legacy`` runs the current and the legacy experts on the same episodes (the legacy
 rows are labelled ``NAME@legacy``). Fallbacks are counted per kind; one warning per run names the first
@@ -29,27 +30,19 @@ def _env_factory(backend: str, map_spec: str, preset: str, steps: int) -> Any:
     from lerobot_matt.dataset_builders.experts.expert_episode import WorldEnv
     from lerobot_matt.envs.world import load_map
 
-    if backend in ("auto", "env"):
-        try:
-            import gymnasium as gym
+    if backend == "env":
+        import gymnasium as gym
 
-            import lerobot_matt  # noqa: F401  (registers the gym id)
+        import lerobot_matt  # noqa: F401  (registers the gym id)
 
-            return gym.make(
-                "lerobot_matt/Tracking-v0",
-                map=map_spec,
-                preset=preset,
-                collision_mode="block",
-                max_episode_steps=steps,
-                disable_env_checker=True,
-            )
-        except Exception as e:  # --backend auto: the world functions instead, saying why
-            if backend == "env":
-                raise
-            print(
-                f"[perf experts] gym env unavailable ({type(e).__name__}: {e}); using the world backend",
-                file=sys.stderr,
-            )
+        return gym.make(
+            "lerobot_matt/Tracking-v0",
+            map=map_spec,
+            preset=preset,
+            collision_mode="block",
+            max_episode_steps=steps,
+            disable_env_checker=True,
+        )
     from lerobot_matt.envs.presets import make_params
 
     params = make_params(preset)
@@ -228,8 +221,8 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--backend",
-        choices=("auto", "env", "world"),
-        default="auto",
+        choices=("env", "world"),
+        default="env",
         help="the gym env (ego maps included) or the bare world functions",
     )
     p.add_argument("--workers", type=int, default=1, help="episode processes (timings: use 1)")

@@ -48,14 +48,18 @@ def measure(
     indices = [int(i) for i in rng.integers(0, len(dataset), size=samples)]
     variants = [("patched", loader_patch.apply)] + ([("unpatched", loader_patch.remove)] if unpatched else [])
     runs: dict[str, list[float]] = {name: [] for name, _ in variants}
+    was_installed = loader_patch.is_installed()
     try:
         for _ in range(repeats):  # interleaved, so both variants see the same machine load
             for name, install in variants:
                 install()
                 dataset[indices[0]]  # warm the per-reader column views
                 runs[name].append(_time_samples(dataset, indices))
-    finally:
-        loader_patch.apply()
+    finally:  # leave the patch as the user had it (LEROBOT_MATT_LOADER_PATCH=0 keeps it off)
+        if was_installed:
+            loader_patch.apply()
+        else:
+            loader_patch.remove()
     item = dataset[indices[0]]
     result: dict[str, Any] = {
         "root": str(root),

@@ -45,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         p,
         "--collision-mode",
         DqnConfig,
-        "collision handling while training (default: %(default)s, see the README, Baselines)",
+        "collision handling while training (default: %(default)s, see docs/baselines.md)",
         choices=("block", "freeze", "terminate"),
     )
     add_field_option(

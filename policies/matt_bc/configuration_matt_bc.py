@@ -16,9 +16,9 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig
 from lerobot.optim.schedulers import DiffuserSchedulerConfig
 
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
 from lerobot_matt.policies.matt_diff.features import ACTION_DIM, OBSERVATION_KEYS
-from lerobot_matt.policies.matt_diff.field_checks import check_horizons, require_positive
 
 
 @PreTrainedConfig.register_subclass("matt_bc")
@@ -72,18 +72,15 @@ class MattBcConfig(MattEncoderFields, PreTrainedConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         # The executed actions start at the current step, the first of the regressed chunk.
-        check_horizons("MattBcConfig", self.n_obs_steps, self.horizon, self.n_action_steps, 0)
+        check.chunk_horizons("MattBcConfig", self.n_obs_steps, self.horizon, self.n_action_steps, 0)
         if not self.head_hidden_dims or any(
             isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.head_hidden_dims
         ):
             raise ValueError(
                 f"MattBcConfig.head_hidden_dims must be positive ints, got {self.head_hidden_dims!r}"
             )
-        require_positive("MattBcConfig", self, ("optimizer_lr",))
-        if self.scheduler_warmup_steps < 0:
-            raise ValueError(
-                f"MattBcConfig.scheduler_warmup_steps must be >= 0, got {self.scheduler_warmup_steps!r}"
-            )
+        check.each_field(self, check.positive, "optimizer_lr")
+        check.int_at_least("MattBcConfig", "scheduler_warmup_steps", self.scheduler_warmup_steps, 0)
         # Building the sub-configs validates every encoder field with a message naming it.
         self.frame_encoder_config()
 

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
 from lerobot_matt.policies.matt_diff.features import OBSERVATION_KEYS
-from lerobot_matt.policies.matt_diff.field_checks import check_horizons, require_positive
 from lerobot_matt.policies.matt_diff.safe_sampling import SafetyDynamics
 
 
@@ -109,7 +109,7 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         # The executed actions start at the current step, index T_o - 1 of the sampled trajectory.
-        check_horizons(
+        check.chunk_horizons(
             "MattDiffConfig", self.n_obs_steps, self.horizon, self.n_action_steps, self.n_obs_steps - 1
         )
         if self.num_inference_steps is not None and not (
@@ -128,7 +128,7 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
                 "MattDiffConfig.safe_sampling checks chunks against the ego map, which use_map_encoder=False "
                 "does not read: set safe_sampling=False (--policy.safe_sampling=false) for the no-map model"
             )
-        require_positive("MattDiffConfig", self, ("safe_n_candidates", "safe_comfort_px", "motion_scale_px"))
+        check.each_field(self, check.positive, "safe_n_candidates", "safe_comfort_px", "motion_scale_px")
         if self.safe_dynamics_known:
             self.safety_dynamics()  # validates the values, naming the field
         if self.egocentric_actions and self.clip_sample and self.clip_sample_range < 2**0.5:

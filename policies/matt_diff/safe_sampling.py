@@ -28,6 +28,7 @@ import torch
 from einops import rearrange
 from torch import Tensor
 
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.matt_diff.encoders.egocentric import world_to_agent_points
 
 # Swept points per step: a step is at most max_step * sqrt(2) ~ 14 px, so 8 points are <= 2 px apart.
@@ -55,13 +56,9 @@ class SafetyDynamics:
     margin_px: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("max_step_px", "footprint_px", "px_per_cell"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"SafetyDynamics.{name} must be > 0, got {getattr(self, name)!r}")
-        if not 0.0 <= self.momentum < 1.0:
-            raise ValueError(f"SafetyDynamics.momentum must be in [0, 1), got {self.momentum!r}")
-        if self.margin_px < 0:
-            raise ValueError(f"SafetyDynamics.margin_px must be >= 0, got {self.margin_px!r}")
+        check.each_field(self, check.positive, "max_step_px", "footprint_px", "px_per_cell")
+        check.in_range("SafetyDynamics", "momentum", self.momentum, 0.0, 1.0, high_open=True)
+        check.non_negative("SafetyDynamics", "margin_px", self.margin_px)
 
     @property
     def required_clearance_px(self) -> float:

@@ -34,11 +34,13 @@ def _samples(root: Path) -> list[dict]:
 def _check(root: Path, episodes: int, source_rows: list[dict]) -> None:
     ds = load(root)
     assert ds.meta.total_episodes == episodes
+    was_installed = loader_patch.is_installed()
     try:
         loader_patch.remove()
         expected = _samples(root)
     finally:
-        loader_patch.apply()
+        if was_installed:
+            loader_patch.apply()
     for a, b in zip(expected, _samples(root), strict=True):
         assert list(a) == list(b)
         for key, value in a.items():

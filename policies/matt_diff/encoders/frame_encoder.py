@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import torch
 from torch import Tensor, nn
 
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.matt_diff.encoders.map_encoder import MapEncoder, MapEncoderConfig
 from lerobot_matt.policies.matt_diff.encoders.target_encoder import TargetEncoder, TargetEncoderConfig
 
@@ -26,8 +27,7 @@ class FrameEncoderConfig:
     cond_dim: int = 128
 
     def __post_init__(self) -> None:
-        if self.cond_dim <= 0:
-            raise ValueError(f"FrameEncoderConfig.cond_dim must be > 0, got {self.cond_dim}")
+        check.positive_int("FrameEncoderConfig", "cond_dim", self.cond_dim)
 
 
 class FrameEncoder(nn.Module):

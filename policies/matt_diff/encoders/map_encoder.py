@@ -16,6 +16,7 @@ from einops import rearrange
 from torch import Tensor, nn
 
 from lerobot_matt.dataset_builders.features import decode_ego_map
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.matt_diff.encoders.performer import Performer, PerformerConfig
 
 
@@ -42,8 +43,7 @@ class MapEncoderConfig:
     performer: PerformerConfig = field(default_factory=PerformerConfig)
 
     def __post_init__(self) -> None:
-        if self.in_channels <= 0:
-            raise ValueError(f"MapEncoderConfig.in_channels must be > 0, got {self.in_channels}")
+        check.positive_int("MapEncoderConfig", "in_channels", self.in_channels)
         if self.input_pool < 1 or self.image_size % self.input_pool != 0:
             raise ValueError(
                 f"MapEncoderConfig.input_pool={self.input_pool} must be >= 1 and divide "

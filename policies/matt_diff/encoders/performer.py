@@ -16,7 +16,7 @@ import torch
 from einops import rearrange
 from torch import Tensor, nn
 
-from lerobot_matt.policies.matt_diff.field_checks import check_attention_fields
+from lerobot_matt.envs.world import validation as check
 
 
 @dataclass(frozen=True)
@@ -36,9 +36,7 @@ class PerformerConfig:
     dropout: float = 0.0
 
     def __post_init__(self) -> None:
-        check_attention_fields(
-            "PerformerConfig", self, ("dim", "n_heads", "n_layers", "n_features", "mlp_ratio")
-        )
+        check.attention_sizes(self, "dim", "n_heads", "n_layers", "n_features", "mlp_ratio")
 
 
 def orthogonal_gaussian_matrix(n_features: int, dim: int, generator: torch.Generator | None = None) -> Tensor:

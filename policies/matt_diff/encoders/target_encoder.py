@@ -15,12 +15,12 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor, nn
 
+from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.matt_diff.encoders.egocentric import (
     unpack_targets,
     world_to_agent_covariances,
     world_to_agent_points,
 )
-from lerobot_matt.policies.matt_diff.field_checks import check_attention_fields
 
 SLOT_FEATURE_DIM = 6  # q_x, q_y, S~_xx, S~_xy, S~_yy, log det S / log det S_bar
 
@@ -43,14 +43,11 @@ class TargetEncoderConfig:
     position_scale_px: float = 256.0
 
     def __post_init__(self) -> None:
-        check_attention_fields("TargetEncoderConfig", self, ("dim", "n_heads", "n_layers", "ff_dim"))
+        check.attention_sizes(self, "dim", "n_heads", "n_layers", "ff_dim")
         if self.sigma_bar_px <= 1.0:
             # log det Sigma_bar must be > 0 because it is the normaliser of the log-det feature.
             raise ValueError(f"TargetEncoderConfig.sigma_bar_px must be > 1, got {self.sigma_bar_px}")
-        if self.position_scale_px <= 0:
-            raise ValueError(
-                f"TargetEncoderConfig.position_scale_px must be > 0, got {self.position_scale_px}"
-            )
+        check.positive("TargetEncoderConfig", "position_scale_px", self.position_scale_px)
 
 
 def target_slot_features(

@@ -121,3 +121,51 @@ def test_nested_dataclasses_checks_fields_built_by_a_dataclass() -> None:
     check.nested_dataclasses(_Outer(names=("x",)))  # a non-dataclass factory is not checked
     with pytest.raises(ValueError, match=r"^_Outer\.inner must be a _Inner, got 3$"):
         check.nested_dataclasses(_Outer(inner=3))  # type: ignore[arg-type]
+
+
+@dataclass
+class _Attention:
+    dim: int = 64
+    n_heads: int = 4
+    n_layers: int = 1
+    dropout: float = 0.0
+
+
+def test_attention_sizes() -> None:
+    check.attention_sizes(_Attention(), "dim", "n_heads", "n_layers")
+    with pytest.raises(ValueError, match=r"^_Attention\.n_layers must be a finite number > 0, got 0$"):
+        check.attention_sizes(_Attention(n_layers=0), "dim", "n_heads", "n_layers")
+    with pytest.raises(ValueError, match=r"^_Attention\.dim=66 must be divisible by n_heads=4$"):
+        check.attention_sizes(_Attention(dim=66), "dim", "n_heads")
+    with pytest.raises(
+        ValueError, match=r"^_Attention\.dropout must be a finite number in \[0, 1\), got 1\.0$"
+    ):
+        check.attention_sizes(_Attention(dropout=1.0), "dim")
+
+
+def test_chunk_horizons() -> None:
+    check.chunk_horizons("Owner", 2, 16, 15, 1)
+    with pytest.raises(ValueError, match=r"^Owner\.horizon must be an int >= 1, got 0$"):
+        check.chunk_horizons("Owner", 2, 0, 1, 1)
+    with pytest.raises(ValueError, match=r"^Owner\.n_obs_steps must be an int >= 1, got True$"):
+        check.chunk_horizons("Owner", True, 16, 4, 0)
+    with pytest.raises(ValueError, match=r"^Owner\.n_action_steps=16 must be <= 15 \(horizon=16; .* index 1"):
+        check.chunk_horizons("Owner", 2, 16, 16, 1)
+
+
+def test_no_other_module_defines_its_own_check_family() -> None:
+    """The copied ``_positive`` / ``_non_negative`` / ... helpers stay gone: this module is the one place."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[3]
+    family = {"_positive", "_non_negative", "_in_range", "_probability", "_positive_int", "_int_at_least"}
+    offenders = []
+    for top in ("envs", "policies", "dataset_builders", "lerobot_matt"):
+        for path in (root / top).rglob("*.py"):
+            if path.name == "validation.py":
+                continue
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.FunctionDef) and node.name in family:
+                    offenders.append(f"{path.relative_to(root)}:{node.lineno} {node.name}")
+    assert not offenders, offenders
