@@ -42,6 +42,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "closed-loop steps per episode, at most the recorded length (default %(default)s, as build-dataset)",
         type=int,
     )
+    parser.add_argument(
+        "--samples",
+        type=int,
+        default=1,
+        help="open loop: also report the best of this many samples per window (default 1: off)",
+    )
     parser.add_argument("--no-open-loop", action="store_true", help="skip the open-loop check")
     parser.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop replay")
     parser.add_argument(
@@ -107,10 +113,17 @@ def run(args: argparse.Namespace) -> int:
                 f"error: open loop needs raw observation inputs; {normalised} are normalised", file=sys.stderr
             )
             return 2
+        if args.samples < 1:
+            print(f"error: --samples must be >= 1, got {args.samples}", file=sys.stderr)
+            return 2
         rows = StepRows()
-        open_loop(method.policy, method.postprocessor, dataset, args.episodes, rows)
+        best_rows = StepRows() if args.samples > 1 else None
+        open_loop(method.policy, method.postprocessor, dataset, args.episodes, rows, args.samples, best_rows)
         result["open_loop"] = rows.binned()
         _print_bins("open loop", result["open_loop"])
+        if best_rows is not None:
+            result["open_loop_best_of_samples"] = {"samples": args.samples, "bins": best_rows.binned()}
+            _print_bins(f"open loop, best of {args.samples} samples", best_rows.binned())
     if not args.no_closed_loop:
         rows = StepRows()
         replays = []

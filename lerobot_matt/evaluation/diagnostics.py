@@ -162,11 +162,27 @@ def replay_episode(
         env.close()
 
 
-def open_loop(policy: Any, postprocessor: Any, dataset: Any, episodes: Sequence[int], rows: StepRows) -> None:
-    """First executed action of the policy on each recorded window vs the expert's label."""
+def open_loop(
+    policy: Any,
+    postprocessor: Any,
+    dataset: Any,
+    episodes: Sequence[int],
+    rows: StepRows,
+    samples: int = 1,
+    best_rows: StepRows | None = None,
+) -> None:
+    """First executed action of the policy on each recorded window vs the expert's label.
+
+    ``rows`` gets the first sample's error. With ``samples`` > 1 each window is sampled that many times in
+    one batch and ``best_rows`` gets the error of the sample closest to the label: a small best-of-N error
+    beside a large one-sample error means the label is one of the policy's modes, but it samples others.
+    """
     import torch
+    from einops import rearrange
     from lerobot.utils.constants import ACTION, OBS_STATE
 
+    if samples < 1 or (samples > 1) != (best_rows is not None):
+        raise ValueError(f"open_loop: samples={samples} needs best_rows exactly when samples > 1")
     cfg = policy.config
     n_obs = cfg.n_obs_steps
     provenance = episode_provenance(Path(dataset.root))
@@ -180,11 +196,21 @@ def open_loop(policy: Any, postprocessor: Any, dataset: Any, episodes: Sequence[
                 idx = np.arange(start, min(start + 64, length))
                 # LeRobot pads the window before the episode start with the first frame.
                 window = np.clip(idx[:, None] + np.arange(-n_obs + 1, 1)[None, :], 0, length - 1)
-                batch = {k: torch.from_numpy(arrays[k][window]) for k in keys}
+                # (N * B, T_o, ...): the N draws of a window are N rows of one batch, sample-major.
+                batch = {
+                    k: torch.from_numpy(arrays[k][window]).repeat(samples, *[1] * (arrays[k].ndim))
+                    for k in keys
+                }
                 with torch.inference_mode():
-                    chunk = policy.predict_action_chunk(batch)  # (B, T_a, 2) normalised
+                    chunk = policy.predict_action_chunk(batch)  # (N * B, T_a, 2) normalised
                     first = postprocessor(chunk[:, 0]).numpy()
+                first = rearrange(first, "(n b) a -> n b a", n=samples)
+                labels = arrays[ACTION][idx]  # (B, 2)
+                best = np.linalg.norm(first - labels[None], axis=-1).argmin(axis=0)  # (B,)
                 for j, t in enumerate(idx):
-                    rows.add(wall_distance(env, arrays[OBS_STATE][t]), first[j], arrays[ACTION][t])
+                    wall = wall_distance(env, arrays[OBS_STATE][t])
+                    rows.add(wall, first[0, j], labels[j])
+                    if best_rows is not None:
+                        best_rows.add(wall, first[best[j], j], labels[j])
         finally:
             env.close()
