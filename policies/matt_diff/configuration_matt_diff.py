@@ -74,12 +74,16 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
 
     # Safe sampling (policies/matt_diff/safe_sampling.py): draw safe_n_candidates chunks in one batched
     # pass and execute the one with the best swept clearance in the observation's own ego map (capped
-    # at safe_comfort_px, ties to the first draw); stop-and-turn when none clears. The dynamics fields
+    # at safe_comfort_px, ties by safe_tie_break); stop-and-turn when none clears. The dynamics fields
     # (None = read from the training dataset's provenance, meta/matt_build.json) are what the chunk's
     # motion is predicted with. Beyond the paper, which names constrained inference as future work.
     safe_sampling: bool = True
     safe_n_candidates: int = 8
     safe_comfort_px: float = 10.0
+    # Among the candidates that tie at the comfort cap: "motion" (the one that keeps the agent's current
+    # direction; select_chunk) or "draw" (the earliest, the policy's own sample: the only rule before
+    # this field existed; a config saved without it loads with "motion").
+    safe_tie_break: str = "motion"
     safe_margin_px: float = 0.5
     safe_max_step_px: float | None = None
     safe_momentum: float | None = None
@@ -129,6 +133,7 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
                 "does not read: set safe_sampling=False (--policy.safe_sampling=false) for the no-map model"
             )
         check.each_field(self, check.positive, "safe_n_candidates", "safe_comfort_px", "motion_scale_px")
+        check.one_of("MattDiffConfig", "safe_tie_break", self.safe_tie_break, ("draw", "motion"))
         if self.safe_dynamics_known:
             self.safety_dynamics()  # validates the values, naming the field
         if self.egocentric_actions and self.clip_sample and self.clip_sample_range < 2**0.5:

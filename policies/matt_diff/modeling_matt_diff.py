@@ -282,7 +282,14 @@ class MattDiffPolicy(DiffusionPolicy):
             poses[:, -1, :2] - poses[:, -2, :2] if poses.shape[1] > 1 else torch.zeros_like(poses[:, -1, :2])
         )
         return select_chunk(
-            candidates, poses[:, -1], velocity, ego_map, dyn, cfg.safe_comfort_px, self.safety_counters
+            candidates,
+            poses[:, -1],
+            velocity,
+            ego_map,
+            dyn,
+            cfg.safe_comfort_px,
+            self.safety_counters,
+            cfg.safe_tie_break,
         )
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, None]:

@@ -15,6 +15,10 @@ cells are obstacles too. The footprint (a ``footprint_px`` square) is bounded by
 Invariants: a chunk is *clear* when every swept point keeps ``required_clearance_px`` to every obstacle
 cell centre; the executed chunk is clear whenever any candidate is; the fallback (brake, then creep
 towards the most open direction) is used only when none is.
+Among the candidates whose clearance reaches ``comfort_px`` (far from walls: all of them) the one that
+keeps the agent's direction of motion is executed (``safe_tie_break="motion"``), so the agent does not
+switch between the policy's modes from one chunk to the next; a choice among equally clear chunks is not
+counted as an intervention.
 
 Shapes: B batch, N candidates, T_a executed steps, P swept points per chunk, M obstacle cells.
 """
@@ -163,21 +167,35 @@ def select_chunk(
     dyn: SafetyDynamics,
     comfort_px: float,
     counters: SafetyCounters | None = None,
+    tie_break: str = "motion",
 ) -> Tensor:
     """candidates (B, N, T_a, 2) normalised world-frame chunks (draw order = the policy's own) ->
     the executed chunk (B, T_a, 2).
 
-    Clearance is capped at ``comfort_px``: all candidates at least that far from every obstacle tie, and
-    a tie goes to the earliest draw, so far from walls the policy's own sample is executed unchanged.
+    Clearance is capped at ``comfort_px``: all candidates at least that far from every obstacle tie.
+    ``tie_break="draw"``: a tie goes to the earliest draw, so far from walls the policy's own sample is
+    executed unchanged. ``"motion"``: to the chunk whose mean action points most along the agent's
+    velocity (earliest draw when the agent stands still), which keeps the agent from switching between
+    the policy's modes from one chunk to the next. Only a chunk replaced for clearance counts as an
+    intervention.
     """
-    b, n, t_a, _ = candidates.shape
+    b, _, t_a, _ = candidates.shape
     reach = t_a * dyn.max_step_px * math.sqrt(2.0) + comfort_px + dyn.px_per_cell
     obstacles = obstacle_offsets(ego_map, dyn, reach)
     points, _ = swept_points(candidates, pose, velocity, dyn)
     clear = clearance(points, pose, obstacles)  # (B, N)
-    # Earliest draw among the best capped clearance: a tiny decreasing tie-breaker.
-    order = torch.arange(n, dtype=clear.dtype, device=clear.device) * 1e-6
-    best = (clear.clamp(max=comfort_px) - order).argmax(dim=1)  # (B,)
+    capped = clear.clamp(max=comfort_px)
+    tied = capped == capped.max(dim=1, keepdim=True).values  # (B, N) the best capped clearance
+    if tie_break == "motion":
+        heading = candidates.mean(dim=2)  # (B, N, 2)
+        cosine = torch.nn.functional.cosine_similarity(heading, velocity[:, None, :], dim=-1)  # (B, N)
+        preference = torch.where(velocity.norm(dim=-1, keepdim=True) > 0, cosine, torch.zeros_like(cosine))
+    elif tie_break == "draw":
+        preference = torch.zeros_like(capped)
+    else:
+        raise ValueError(f"select_chunk: tie_break must be 'draw' or 'motion', got {tie_break!r}")
+    # argmax returns the earliest of equal maxima: the draw order breaks the remaining ties.
+    best = torch.where(tied, preference, torch.full_like(preference, -torch.inf)).argmax(dim=1)  # (B,)
     chosen = candidates[torch.arange(b), best]  # (B, T_a, 2)
     ok = clear[torch.arange(b), best] >= dyn.required_clearance_px
     if not bool(ok.all()):
@@ -185,5 +203,5 @@ def select_chunk(
     if counters is not None:
         counters.chunks += b
         counters.fallbacks += int((~ok).sum())
-        counters.replaced += int((ok & (best != 0)).sum())
+        counters.replaced += int((ok & ~tied[:, 0]).sum())  # the first draw lacked clearance
     return chosen

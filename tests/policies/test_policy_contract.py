@@ -115,6 +115,9 @@ def test_missing_normalisation_stats_are_named(policy_type: str) -> None:
         make_pre_post_processors(cfg, dataset_stats=stats)
 
 
+ADDED_SINCE_SAVED: dict[str, dict[str, object]] = {"matt_diff": {"safe_tie_break": "motion"}}
+
+
 @pytest.mark.parametrize(("policy_type", "saved"), SAVED_BEFORE, ids=lambda v: getattr(v, "name", v))
 def test_configs_saved_before_load_and_save_the_same_json(
     policy_type: str, saved: Path, tmp_path: Path
@@ -126,8 +129,9 @@ def test_configs_saved_before_load_and_save_the_same_json(
     cfg._save_pretrained(tmp_path)
     old = json.loads((saved / "config.json").read_text())
     new = json.loads((tmp_path / "config.json").read_text())
-    assert new.keys() == old.keys()
-    assert new == old
+    # Fields added after the fixture was saved, with the defaults an old config loads with.
+    added = {k: v for k, v in ADDED_SINCE_SAVED.get(policy_type, {}).items() if k not in old}
+    assert new == {**old, **added}
 
 
 @pytest.mark.parametrize("preset", PRESETS, ids=lambda p: f"{p.parent.parent.name}-{p.stem}")

@@ -22,7 +22,7 @@ from lerobot_matt.envs.world.agent import step_agent
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
 from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
 from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
-from lerobot_matt.policies.matt_diff.safe_sampling import SafetyDynamics, select_chunk
+from lerobot_matt.policies.matt_diff.safe_sampling import SafetyCounters, SafetyDynamics, select_chunk
 
 from ..conftest import SAFE_DYNAMICS
 
@@ -117,6 +117,38 @@ def test_far_from_walls_the_first_draw_is_kept() -> None:
     pose = torch.zeros(2, 3)
     chunk = select_chunk(candidates, pose, torch.zeros(2, 2), ego, dyn, comfort_px=10.0)
     torch.testing.assert_close(chunk, candidates[:, 0])
+
+
+def test_motion_tie_break_keeps_the_direction_and_is_no_intervention() -> None:
+    dyn = SafetyDynamics(max_step_px=10.0, momentum=0.5, footprint_px=5.0)
+    ego = torch.ones(2, 4, 128, 128)  # all free: every draw ties at the comfort cap
+    directions = torch.tensor([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    candidates = directions[None, :, None, :].expand(2, -1, 4, -1) * 0.8  # (B=2, N=4, T_a=4, 2)
+    velocity = torch.tensor([[0.0, -3.0], [0.0, 0.0]])  # moving up; standing still
+    counters = SafetyCounters()
+    chunk = select_chunk(
+        candidates,
+        torch.zeros(2, 3),
+        velocity,
+        ego,
+        dyn,
+        comfort_px=10.0,
+        counters=counters,
+        tie_break="motion",
+    )
+    torch.testing.assert_close(chunk[0], candidates[0, 3])  # the draw along the velocity
+    torch.testing.assert_close(chunk[1], candidates[1, 0])  # no velocity: the first draw
+    assert counters.interventions == 0  # a tie-break far from walls is not a safety intervention
+    draw = select_chunk(candidates, torch.zeros(2, 3), velocity, ego, dyn, 10.0, tie_break="draw")
+    torch.testing.assert_close(draw, candidates[:, 0])
+    with pytest.raises(ValueError, match="tie_break must be 'draw' or 'motion', got 'best'"):
+        select_chunk(candidates, torch.zeros(2, 3), velocity, ego, dyn, comfort_px=10.0, tie_break="best")
+
+
+def test_tie_break_field_is_checked(make_config: Callable[..., MattDiffConfig]) -> None:
+    assert make_config().safe_tie_break == "motion"
+    with pytest.raises(ValueError, match=r"MattDiffConfig\.safe_tie_break must be one of .*got 'best'"):
+        make_config(safe_tie_break="best")
 
 
 def test_needs_dynamics_or_says_which(make_config: Callable[..., MattDiffConfig]) -> None:
