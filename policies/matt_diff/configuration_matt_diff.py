@@ -19,7 +19,7 @@ from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
 from lerobot_matt.policies.matt_diff.features import OBSERVATION_KEYS
-from lerobot_matt.policies.matt_diff.safe_sampling import SafetyDynamics
+from lerobot_matt.policies.matt_diff.safe_sampling import TIE_BREAKS, SafetyDynamics
 
 
 @PreTrainedConfig.register_subclass("matt_diff")
@@ -133,7 +133,7 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
                 "does not read: set safe_sampling=False (--policy.safe_sampling=false) for the no-map model"
             )
         check.each_field(self, check.positive, "safe_n_candidates", "safe_comfort_px", "motion_scale_px")
-        check.one_of("MattDiffConfig", "safe_tie_break", self.safe_tie_break, ("draw", "motion"))
+        check.one_of("MattDiffConfig", "safe_tie_break", self.safe_tie_break, TIE_BREAKS)
         if self.safe_dynamics_known:
             self.safety_dynamics()  # validates the values, naming the field
         if self.egocentric_actions and self.clip_sample and self.clip_sample_range < 2**0.5:

@@ -70,6 +70,10 @@ class SafetyDynamics:
         return self.footprint_px / math.sqrt(2.0) + self.px_per_cell / 2.0 + self.margin_px
 
 
+# How select_chunk chooses among equally clear candidates (MattDiffConfig.safe_tie_break).
+TIE_BREAKS = ("motion", "draw")
+
+
 def obstacle_offsets(ego_map: Tensor, dyn: SafetyDynamics, reach_px: float) -> list[Tensor]:
     """ego_map (B, C, S, S) (floats in [0, 1] or uint8 codes) -> per sample the agent-frame offsets
     (M_b, 2) [px] of the obstacle cells within ``reach_px`` (a square window around the agent)."""
@@ -186,14 +190,14 @@ def select_chunk(
     clear = clearance(points, pose, obstacles)  # (B, N)
     capped = clear.clamp(max=comfort_px)
     tied = capped == capped.max(dim=1, keepdim=True).values  # (B, N) the best capped clearance
+    if tie_break not in TIE_BREAKS:
+        raise ValueError(f"select_chunk: tie_break must be one of {TIE_BREAKS}, got {tie_break!r}")
     if tie_break == "motion":
+        # (B, N); 0 for every draw when the agent stands still (cosine with a zero vector).
         heading = candidates.mean(dim=2)  # (B, N, 2)
-        cosine = torch.nn.functional.cosine_similarity(heading, velocity[:, None, :], dim=-1)  # (B, N)
-        preference = torch.where(velocity.norm(dim=-1, keepdim=True) > 0, cosine, torch.zeros_like(cosine))
-    elif tie_break == "draw":
-        preference = torch.zeros_like(capped)
+        preference = torch.nn.functional.cosine_similarity(heading, velocity[:, None, :], dim=-1)
     else:
-        raise ValueError(f"select_chunk: tie_break must be 'draw' or 'motion', got {tie_break!r}")
+        preference = torch.zeros_like(capped)
     # argmax returns the earliest of equal maxima: the draw order breaks the remaining ties.
     best = torch.where(tied, preference, torch.full_like(preference, -torch.inf)).argmax(dim=1)  # (B,)
     chosen = candidates[torch.arange(b), best]  # (B, T_a, 2)

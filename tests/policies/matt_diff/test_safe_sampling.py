@@ -141,7 +141,7 @@ def test_motion_tie_break_keeps_the_direction_and_is_no_intervention() -> None:
     assert counters.interventions == 0  # a tie-break far from walls is not a safety intervention
     draw = select_chunk(candidates, torch.zeros(2, 3), velocity, ego, dyn, 10.0, tie_break="draw")
     torch.testing.assert_close(draw, candidates[:, 0])
-    with pytest.raises(ValueError, match="tie_break must be 'draw' or 'motion', got 'best'"):
+    with pytest.raises(ValueError, match=r"tie_break must be one of \('motion', 'draw'\), got 'best'"):
         select_chunk(candidates, torch.zeros(2, 3), velocity, ego, dyn, comfort_px=10.0, tie_break="best")
 
 
