@@ -114,6 +114,7 @@ def measure_inference(
     Both wall-clock and thread CPU time are reported: on a shared machine the wall time of anything
     longer than a scheduler slice includes other processes' turns, the CPU time does not.
     """
+    from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP
     from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
 
     cfg = _config(preset, inference_steps)
@@ -143,6 +144,7 @@ def measure_inference(
     }
     cond = torch.zeros(1, cfg.n_obs_steps, cfg.cond_dim)
     poses = torch.zeros(1, cfg.n_obs_steps, 3)
+    ego_map = frames[0][OBS_EGO_MAP]  # (1, 4, S, S), read only with clearance_input
     with torch.inference_mode():
         policy.predict_action_chunk(window)  # warm-up
         for _ in range(repeats):
@@ -151,7 +153,7 @@ def measure_inference(
             runs["select_safe"].append(timed_select(safe=True))
             runs["encode"].append(_timed(lambda: policy.diffusion.encode_frames(frames[0])))
             runs["sample"].append(
-                _timed(lambda: policy.diffusion.generate_actions_from_embeddings(cond, poses))
+                _timed(lambda: policy.diffusion.generate_actions_from_embeddings(cond, poses, ego_map))
             )
 
     def med(name: str, i: int) -> float:

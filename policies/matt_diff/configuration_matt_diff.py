@@ -54,6 +54,10 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     noise_scheduler_type: str = "DDIM"
     num_train_timesteps: int = 100
     num_inference_steps: int | None = 10
+    # Scale of the initial noise of each draw (1 = LeRobot's sampler; 0 = one deterministic chunk per
+    # observation). With DDIM (eta = 0) this is all the sampling randomness; DDPM still adds its per-step
+    # noise. Lower values keep the draws near the conditional's densest modes. Beyond the paper.
+    sample_temperature: float = 1.0
 
     # The ego maps of only the latest map_obs_steps observation steps are encoded (None = all T_o, the
     # paper); older steps keep their targets and poses, their map is a learned embedding.
@@ -71,6 +75,14 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     # Deliberately beyond the paper, which conditions on the per-frame embeddings alone.
     motion_input: bool = True
     motion_scale_px: float = 10.0
+
+    # The distance to the nearest obstacle in each of clearance_sectors directions within
+    # clearance_range_cells of the current ego map (encoders/clearance.py) joins the U-Net conditioning:
+    # the map tokens are coarser than the few px by which the footprint clears a wall. Beyond the paper.
+    # Off by default so that configs saved before the field load unchanged; on in the presets.
+    clearance_input: bool = False
+    clearance_sectors: int = 16
+    clearance_range_cells: int = 20
 
     # Safe sampling (policies/matt_diff/safe_sampling.py): draw safe_n_candidates chunks in one batched
     # pass and execute the one with the best swept clearance in the observation's own ego map (capped
@@ -133,6 +145,13 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
                 "does not read: set safe_sampling=False (--policy.safe_sampling=false) for the no-map model"
             )
         check.each_field(self, check.positive, "safe_n_candidates", "safe_comfort_px", "motion_scale_px")
+        check.each_field(self, check.positive_int, "clearance_sectors", "clearance_range_cells")
+        check.non_negative("MattDiffConfig", "sample_temperature", self.sample_temperature)
+        if self.clearance_input and not self.use_map_encoder:
+            raise ValueError(
+                "MattDiffConfig.clearance_input reads the ego map, which use_map_encoder=False does not: "
+                "set clearance_input=False (--policy.clearance_input=false) for the no-map model"
+            )
         check.one_of("MattDiffConfig", "safe_tie_break", self.safe_tie_break, TIE_BREAKS)
         if self.safe_dynamics_known:
             self.safety_dynamics()  # validates the values, naming the field
@@ -196,6 +215,11 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
         return 3 * (self.n_obs_steps - 1) if self.motion_input else 0
 
     @property
+    def clearance_dim(self) -> int:
+        """Width of the clearance-scan conditioning: one per sector (0 when off)."""
+        return self.clearance_sectors if self.clearance_input else 0
+
+    @property
     def global_cond_dim(self) -> int:
-        """Width of the U-Net's global conditioning: T_o * cond_dim + motion_dim."""
-        return self.n_obs_steps * self.cond_dim + self.motion_dim
+        """Width of the U-Net's global conditioning: T_o * cond_dim + motion_dim + clearance_dim."""
+        return self.n_obs_steps * self.cond_dim + self.motion_dim + self.clearance_dim

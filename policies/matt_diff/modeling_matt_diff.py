@@ -9,7 +9,8 @@ K slots, S ego-map side, D = ``config.cond_dim``):
   ``action (B, H, 2)`` (normalised), ``action_is_pad (B, H)``;
 * per frame t: c_t = FrameEncoder(ego_map_t, targets_t, mask_t, pose_t) (B, D);
   o_t = [c_(t-T_o+1), ..., c_t, m_t] -> U-Net global conditioning (B, T_o * D + M), where
-  m_t = ego_motion(pose_(t-T_o+1 .. t)) (B, M = 3 (T_o - 1)) when ``motion_input`` (else M = 0);
+  m_t = ego_motion(pose_(t-T_o+1 .. t)) (B, 3 (T_o - 1)) when ``motion_input``, followed by
+  clearance_scan(ego_map_t) (B, clearance_sectors) when ``clearance_input`` (M = their total width);
 * ``predict_action_chunk`` returns (B, T_a, 2) = actions for steps t .. t+T_a-1
   (the sampled trajectory covers t-T_o+1 .. t-T_o+H); ``select_action`` returns (B, 2).
 
@@ -39,6 +40,7 @@ from torch import Tensor, nn
 
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
 from lerobot_matt.policies.matt_diff.encoders import FrameEncoder
+from lerobot_matt.policies.matt_diff.encoders.clearance import clearance_scan
 from lerobot_matt.policies.matt_diff.encoders.egocentric import (
     agent_to_world_vectors,
     ego_motion,
@@ -55,6 +57,12 @@ from lerobot_matt.policies.matt_diff.safe_sampling import SafetyCounters, select
 # Queue keys of the cached per-frame embeddings z_map / z_target (internal; never dataset or env keys).
 OBS_MATT_MAP = "observation.matt_diff_map"
 OBS_MATT_TARGET = "observation.matt_diff_target"
+
+
+def _current_map(batch: dict[str, Tensor]) -> Tensor | None:
+    """The current frame's ego map (B, 4, S, S) of a window batch (B, T_o, 4, S, S), if it has one."""
+    maps = batch.get(OBS_EGO_MAP)
+    return None if maps is None else maps[:, -1]
 
 
 class MattDiffModel(DiffusionModel):
@@ -137,31 +145,48 @@ class MattDiffModel(DiffusionModel):
                 z_map = torch.cat([z_map.new_zeros(b, t - k, z_map.shape[-1]), z_map], dim=1)
         return self.fuse_window(z_map, z_target)
 
-    def global_conditioning(self, cond: Tensor, poses: Tensor) -> Tensor:
-        """cond (B, T_o, D) embeddings, poses (B, T_o, 3) -> o_t (B, T_o * D + M)."""
-        n_obs = self.config.n_obs_steps
+    def global_conditioning(self, cond: Tensor, poses: Tensor, ego_map: Tensor | None) -> Tensor:
+        """cond (B, T_o, D) embeddings, poses (B, T_o, 3), ego_map (B, 4, S, S) of the current frame
+        (read only with ``clearance_input``; None is allowed without it) -> o_t (B, T_o * D + M)."""
+        cfg = self.config
+        n_obs = cfg.n_obs_steps
         if cond.shape[1] != n_obs or poses.shape[1] != n_obs:
             raise ValueError(
                 f"expected {n_obs} embeddings and poses per sample, got {cond.shape[1]} and {poses.shape[1]}"
             )
-        flat = rearrange(cond, "b t d -> b (t d)")
-        if not self.config.motion_input:
-            return flat
-        return torch.cat([flat, ego_motion(poses, self.config.motion_scale_px)], dim=-1)
+        parts = [rearrange(cond, "b t d -> b (t d)")]
+        if cfg.motion_input:
+            parts.append(ego_motion(poses, cfg.motion_scale_px))
+        if cfg.clearance_input:
+            if ego_map is None:
+                raise ValueError(f"MattDiff: clearance_input needs the current frame's {OBS_EGO_MAP}")
+            parts.append(clearance_scan(ego_map, cfg.clearance_sectors, cfg.clearance_range_cells))
+        return torch.cat(parts, dim=-1) if len(parts) > 1 else parts[0]
 
     def _prepare_global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
         """o_t from a batch of windows: (B, T_o * D + M)."""
-        return self.global_conditioning(self.encode_observations(batch), batch[OBS_STATE])
+        return self.global_conditioning(
+            self.encode_observations(batch), batch[OBS_STATE], _current_map(batch)
+        )
 
     def sample_trajectories(
-        self, cond: Tensor, poses: Tensor, noise: Tensor | None = None, n_samples: int = 1
+        self,
+        cond: Tensor,
+        poses: Tensor,
+        ego_map: Tensor | None = None,
+        noise: Tensor | None = None,
+        n_samples: int = 1,
     ) -> Tensor:
-        """cond (B, T_o, D), poses (B, T_o, 3) -> world-frame action trajectories (B, S, horizon, 2)
-        (normalised), S = ``n_samples`` independent draws in one batched denoising pass; ``noise``
-        (B * S, horizon, 2) fixes the draws."""
+        """cond (B, T_o, D), poses (B, T_o, 3), ego_map (B, 4, S, S) of the current frame (needed with
+        ``clearance_input``) -> world-frame action trajectories (B, S, horizon, 2) (normalised),
+        S = ``n_samples`` independent draws in one batched denoising pass; ``noise`` (B * S, horizon, 2)
+        fixes the draws (used as given); otherwise it is standard normal times ``sample_temperature``."""
         b = cond.shape[0]
-        global_cond = self.global_conditioning(cond, poses)  # (B, G)
+        global_cond = self.global_conditioning(cond, poses, ego_map)  # (B, G)
         global_cond = repeat(global_cond, "b g -> (b s) g", s=n_samples)
+        if noise is None and self.config.sample_temperature != 1.0:
+            shape = (b * n_samples, self.config.horizon, self.config.action_feature.shape[0])
+            noise = self.config.sample_temperature * torch.randn(shape, dtype=cond.dtype, device=cond.device)
         sample = self.conditional_sample(b * n_samples, global_cond=global_cond, noise=noise)
         heading = repeat(poses[:, -1, 2], "b -> (b s)", s=n_samples)
         if self.config.egocentric_actions:
@@ -174,16 +199,16 @@ class MattDiffModel(DiffusionModel):
         return trajectories[..., start : start + self.config.n_action_steps, :]
 
     def generate_actions_from_embeddings(
-        self, cond: Tensor, poses: Tensor, noise: Tensor | None = None
+        self, cond: Tensor, poses: Tensor, ego_map: Tensor | None = None, noise: Tensor | None = None
     ) -> Tensor:
-        """cond (B, T_o, D), poses (B, T_o, 3) -> world-frame actions (B, T_a, 2) for steps
-        t .. t+T_a-1 (normalised)."""
-        return self.executed_slice(self.sample_trajectories(cond, poses, noise=noise)[:, 0])
+        """cond (B, T_o, D), poses (B, T_o, 3), ego_map (B, 4, S, S) of the current frame -> world-frame
+        actions (B, T_a, 2) for steps t .. t+T_a-1 (normalised)."""
+        return self.executed_slice(self.sample_trajectories(cond, poses, ego_map, noise=noise)[:, 0])
 
     def generate_actions(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
         """Windows (B, T_o, ...) -> world-frame actions (B, T_a, 2) (normalised)."""
         cond = self.encode_observations(batch)  # (B, T_o, D)
-        return self.generate_actions_from_embeddings(cond, batch[OBS_STATE], noise=noise)
+        return self.generate_actions_from_embeddings(cond, batch[OBS_STATE], _current_map(batch), noise=noise)
 
     def compute_loss(self, batch: dict[str, Tensor]) -> Tensor:
         if self.config.egocentric_actions:
@@ -263,10 +288,11 @@ class MattDiffPolicy(DiffusionPolicy):
             targets = torch.stack(list(self._queues[OBS_MATT_TARGET]), dim=1)  # (B, T_o, E_t)
             window = self.diffusion.fuse_window(maps, targets)  # (B, T_o, D)
             poses = torch.stack(list(self._queues[OBS_STATE]), dim=1)  # (B, T_o, 3)
+            ego_map = batch.get(OBS_EGO_MAP)  # (B, 4, S, S) the current frame
             if self.config.safe_sampling:
                 actions = self._safe_chunk(window, poses, batch[OBS_EGO_MAP], noise)
             else:
-                actions = self.diffusion.generate_actions_from_embeddings(window, poses, noise=noise)
+                actions = self.diffusion.generate_actions_from_embeddings(window, poses, ego_map, noise=noise)
             self._queues[ACTION].extend(actions.transpose(0, 1))
         return self._queues[ACTION].popleft()
 
@@ -275,7 +301,7 @@ class MattDiffPolicy(DiffusionPolicy):
         cfg = self.config
         dyn = cfg.safety_dynamics()
         n = cfg.safe_n_candidates
-        trajectories = self.diffusion.sample_trajectories(window, poses, noise=noise, n_samples=n)
+        trajectories = self.diffusion.sample_trajectories(window, poses, ego_map, noise=noise, n_samples=n)
         candidates = self.diffusion.executed_slice(trajectories)  # (B, N, T_a, 2)
         # The agent's own velocity from the observed poses (zero at an episode start, T_o = 1).
         velocity = (

@@ -115,7 +115,15 @@ def test_missing_normalisation_stats_are_named(policy_type: str) -> None:
         make_pre_post_processors(cfg, dataset_stats=stats)
 
 
-ADDED_SINCE_SAVED: dict[str, dict[str, object]] = {"matt_diff": {"safe_tie_break": "motion"}}
+ADDED_SINCE_SAVED: dict[str, dict[str, object]] = {
+    "matt_diff": {
+        "safe_tie_break": "motion",
+        "clearance_input": False,
+        "clearance_sectors": 16,
+        "clearance_range_cells": 20,
+        "sample_temperature": 1.0,
+    }
+}
 
 
 @pytest.mark.parametrize(("policy_type", "saved"), SAVED_BEFORE, ids=lambda v: getattr(v, "name", v))

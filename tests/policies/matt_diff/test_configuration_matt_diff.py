@@ -127,9 +127,16 @@ def test_presets_build_valid_configs(name: str) -> None:
         assert cfg.noise_scheduler_type == "DDPM" and cfg.num_train_timesteps == 1000
 
 
+# Fields whose default stays off so that configs saved before them load unchanged; the preset turns them on.
+OFF_FOR_SAVED_CONFIGS = {"clearance_input": True}
+
+
 def test_cpu_preset_equals_the_defaults() -> None:
     default = MattDiffConfig()
     for key, value in policy_kwargs("cpu").items():
         if key == "device":
+            continue
+        if key in OFF_FOR_SAVED_CONFIGS:
+            assert (getattr(default, key), value) == (False, OFF_FOR_SAVED_CONFIGS[key]), key
             continue
         assert getattr(default, key) == value, key

@@ -143,9 +143,14 @@ def test_each_frame_is_encoded_once(make_config: Callable[..., MattDiffConfig], 
     chunks: list[int] = []
     unet_forward = policy.diffusion.generate_actions_from_embeddings
 
-    def counting(cond: torch.Tensor, poses: torch.Tensor, noise: torch.Tensor | None = None) -> torch.Tensor:
+    def counting(
+        cond: torch.Tensor,
+        poses: torch.Tensor,
+        ego_map: torch.Tensor | None = None,
+        noise: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         chunks.append(cond.shape[1])
-        return unet_forward(cond, poses, noise)
+        return unet_forward(cond, poses, ego_map, noise=noise)
 
     policy.diffusion.generate_actions_from_embeddings = counting  # type: ignore[method-assign]
     for step in range(10):
@@ -215,6 +220,64 @@ def test_map_changes_the_actions(make_config: Callable[..., MattDiffConfig], mak
     assert not torch.allclose(
         policy.predict_action_chunk(frame, noise), policy.predict_action_chunk(other, noise)
     )
+
+
+def test_clearance_input_widens_the_conditioning_and_reads_the_current_map(
+    make_config: Callable[..., MattDiffConfig], make_window: Callable, make_frame: Frame
+) -> None:
+    cfg = make_config(n_obs_steps=2, clearance_input=True)
+    policy = build(cfg)
+    window = make_window(cfg, batch=2)
+    cond = policy.diffusion._prepare_global_conditioning(window)
+    assert cond.shape == (2, 2 * cfg.cond_dim + 3 + cfg.clearance_sectors)
+    # Only the current frame's map enters the scan: blanking the older one leaves the scan unchanged.
+    older = {**window, OBS_EGO_MAP: window[OBS_EGO_MAP].clone()}
+    older[OBS_EGO_MAP][:, 0] = 0.0
+    scan = slice(-cfg.clearance_sectors, None)
+    torch.testing.assert_close(policy.diffusion._prepare_global_conditioning(older)[:, scan], cond[:, scan])
+    # select_action (cached embeddings) and predict_action_chunk agree, as without the scan.
+    frame = make_frame(batch=2)
+    torch.manual_seed(5)
+    chunk = policy.predict_action_chunk(frame)
+    torch.manual_seed(5)
+    first = [policy.select_action(frame) for _ in range(cfg.n_action_steps)]
+    torch.testing.assert_close(torch.stack(first, dim=1), chunk)
+    loss, _ = policy.train().forward(window)
+    assert torch.isfinite(loss)
+    with pytest.raises(ValueError, match="clearance_input"):
+        policy.diffusion.global_conditioning(
+            policy.diffusion.encode_observations(window), window[OBS_STATE], None
+        )
+    with pytest.raises(ValueError, match="clearance_input"):
+        make_config(clearance_input=True, use_map_encoder=False)
+    with pytest.raises(ValueError, match="clearance_sectors"):
+        make_config(clearance_sectors=0)
+
+
+def test_sample_temperature_scales_the_initial_noise(
+    make_config: Callable[..., MattDiffConfig], make_frame: Frame
+) -> None:
+    frame = make_frame(batch=2)
+    cold = build(make_config(sample_temperature=0.3))
+    torch.manual_seed(3)
+    drawn = cold.predict_action_chunk(frame)
+    torch.manual_seed(3)
+    noise = 0.3 * torch.randn(2, cold.config.horizon, 2)  # the same numbers, scaled
+    torch.testing.assert_close(drawn, cold.predict_action_chunk(frame, noise))
+    # Temperature 0 with DDIM: one deterministic chunk per observation, whatever the torch seed.
+    frozen = build(make_config(sample_temperature=0.0, noise_scheduler_type="DDIM"))
+    torch.manual_seed(1)
+    first = frozen.predict_action_chunk(frame)
+    torch.manual_seed(2)
+    torch.testing.assert_close(frozen.predict_action_chunk(frame), first)
+    # The default 1.0 leaves LeRobot's own draw unchanged.
+    plain = build(make_config())
+    torch.manual_seed(3)
+    default = plain.predict_action_chunk(frame)
+    torch.manual_seed(3)
+    torch.testing.assert_close(default, plain.predict_action_chunk(frame, torch.randn(2, 16, 2)))
+    with pytest.raises(ValueError, match="sample_temperature"):
+        make_config(sample_temperature=-0.1)
 
 
 def test_bad_batch_names_key_and_shape(
