@@ -33,6 +33,7 @@ from einops import rearrange
 from torch import Tensor
 
 from lerobot_matt.envs.world import validation as check
+from lerobot_matt.policies.matt_diff.encoders.clearance import free_cells
 from lerobot_matt.policies.matt_diff.encoders.egocentric import world_to_agent_points
 
 # Swept points per step: a step is at most max_step * sqrt(2) ~ 14 px, so 8 points are <= 2 px apart.
@@ -77,7 +78,7 @@ TIE_BREAKS = ("motion", "draw")
 def obstacle_offsets(ego_map: Tensor, dyn: SafetyDynamics, reach_px: float) -> list[Tensor]:
     """ego_map (B, C, S, S) (floats in [0, 1] or uint8 codes) -> per sample the agent-frame offsets
     (M_b, 2) [px] of the obstacle cells within ``reach_px`` (a square window around the agent)."""
-    free = (ego_map[:, 0] > 0) | (ego_map[:, 1] > 0)  # (B, S, S)
+    free = free_cells(ego_map)  # (B, S, S)
     s, p = dyn.ego_size, dyn.px_per_cell
     centres = torch.arange(s, dtype=torch.float32, device=ego_map.device) * p + (p - 1) / 2 - s * p / 2
     half = min(s // 2, math.ceil(reach_px / p) + 1)

@@ -25,6 +25,12 @@ import torch
 from torch import Tensor
 
 
+def free_cells(ego_map: Tensor) -> Tensor:
+    """ego_map (B, C, ...) (floats in [0, 1] or uint8 codes) -> (B, ...) bool: known-free or unknown-free.
+    Every other cell (walls, off-map) is an obstacle; safe sampling uses the same definition."""
+    return (ego_map[:, 0] > 0) | (ego_map[:, 1] > 0)
+
+
 @lru_cache(maxsize=8)
 def _scan_geometry(size: int, n_sectors: int, range_cells: int) -> tuple[slice, Tensor, Tensor, Tensor]:
     """The window of cells that can be in range, and per window cell (flattened row-major) its in-range
@@ -44,8 +50,7 @@ def clearance_scan(ego_map: Tensor, n_sectors: int, range_cells: int) -> Tensor:
     b, _, size, _ = ego_map.shape
     window, in_range, sector, dist = _scan_geometry(size, n_sectors, range_cells)
     device = ego_map.device
-    local = ego_map[:, :2, window, window]  # (B, 2, W, W)
-    obstacle = ~((local[:, 0] > 0) | (local[:, 1] > 0))  # (B, W, W)
+    obstacle = ~free_cells(ego_map[:, :2, window, window])  # (B, W, W)
     obstacle = obstacle.flatten(1) & in_range.to(device)  # (B, W * W)
     far = torch.tensor(float(range_cells), device=device)
     d = torch.where(obstacle, dist.to(device), far)  # (B, W * W)
