@@ -18,7 +18,12 @@ from lerobot_matt._registration import GYM_ID
 from lerobot_matt.dataset_builders.config import PROCEDURAL, BuildConfig
 from lerobot_matt.dataset_builders.dataset_episode import COLUMNS, DatasetEpisode, stack_frames
 from lerobot_matt.dataset_builders.features import encode_ego_map
-from lerobot_matt.dataset_builders.perturbation import near_wall_start, plan_episode, repair_stop_labels
+from lerobot_matt.dataset_builders.perturbation import (
+    colliding_labels,
+    near_wall_start,
+    plan_episode,
+    repair_stop_labels,
+)
 from lerobot_matt.dataset_builders.plan import EpisodeSpec
 
 
@@ -96,6 +101,7 @@ class ExpertEpisodeSource:
         if driver is not None:
             driver.reset(spec.episode_seed)
         cols: dict[str, list[np.ndarray]] = {k: [] for k in COLUMNS}
+        states: list[tuple[np.ndarray, np.ndarray]] = []  # (pose, velocity) at each label
         end_reason = "max_steps"
         done = False
         collisions = 0
@@ -110,6 +116,7 @@ class ExpertEpisodeSource:
             cols["mask"].append(obs["target_mask"])
             cols["ego"].append(encode_ego_map(obs["ego_map"]))
             cols["action"].append(action)
+            states.append((u.world_state.pose.copy(), u.world_state.velocity.copy()))
             obs, reward, terminated, truncated, info = env.step(executed)
             cols["r"].append(np.array([reward], dtype=np.float32))
             collisions += int(bool(info.get("collided", False)))
@@ -126,6 +133,7 @@ class ExpertEpisodeSource:
         cols = {k: v[:keep] for k, v in cols.items()}
         cols["action"] = list(actions[:keep])
         frames = stack_frames(cols)
+        colliding = colliding_labels(states[:keep], actions[:keep], u.occupancy.free, u.params.agent)
         ws = u.world_state
         provenance = {
             "source": "env",
@@ -144,5 +152,6 @@ class ExpertEpisodeSource:
             "expert_decisions": int(getattr(expert, "n_decisions", 0)),
             "stop_labels_repaired": repaired,
             "stop_frames_dropped": dropped,
+            "colliding_labels": colliding,
         }
         return DatasetEpisode(spec=spec, frames=frames, provenance=provenance)

@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 
 from lerobot_matt.envs.world import validation as check
-from lerobot_matt.envs.world.agent import footprint_collides
+from lerobot_matt.envs.world.agent import footprint_collides, step_agent
+from lerobot_matt.envs.world.params import AgentParams
 
 # Labels below this norm are "stops": a planner that found no path, not a deliberate slow approach
 # (the time expert holds position with commands of ~0.005).
@@ -152,3 +153,15 @@ def repair_stop_labels(actions: np.ndarray) -> tuple[np.ndarray, int, int]:
             repaired += 1
     trailing = int(len(out) - 1 - np.flatnonzero(~stop)[-1]) if (~stop).any() else len(out)
     return out, repaired, trailing
+
+
+def colliding_labels(
+    states: list[tuple[np.ndarray, np.ndarray]], labels: np.ndarray, free: np.ndarray, agent: AgentParams
+) -> int:
+    """How many stored labels (normalised, after the stop repair) would move the agent into a wall if
+    executed from the recorded state (pose, velocity) with the env's own dynamics. A label is what the
+    policy learns to do in that state, so on a recovery dataset this should be 0."""
+    return sum(
+        step_agent(pose, velocity, np.asarray(label) * agent.max_step, free, agent).collided
+        for (pose, velocity), label in zip(states, labels, strict=True)
+    )

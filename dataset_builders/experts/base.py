@@ -71,6 +71,7 @@ class Expert(ABC):
         assert self.nav is not None and self.explorer is not None and self.tracker is not None
         self._rng = rng
         self._max_step_px = float(world_params.agent.max_step)
+        self.nav.follower.set_dynamics(world_params.agent)
         self.nav.reset(rng)
         for planner in self.nav._planners.values():
             planner.stats.query_ms.clear()
@@ -99,6 +100,7 @@ class Expert(ABC):
         if self.nav is None:
             raise RuntimeError("call reset(occupancy, world_params, rng) before act()")
         t0, c0 = time.perf_counter(), time.thread_time()
+        self.nav.follower.heading = float(view.pose[2])
         action = self._act(view)
         action = np.clip(
             np.nan_to_num(action, nan=0.0), -self.params.follower.max_step, self.params.follower.max_step

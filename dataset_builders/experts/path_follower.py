@@ -7,6 +7,12 @@ kappa = 2 sin(alpha) / L (alpha: angle between the current motion and the look-a
 the turn angle of the next path vertex and from the wall clearance (slower in narrow places, where the
 momentum would carry it into a wall), then checks the predicted next position against the footprint.
 If the step would not be safe it retries with shorter look-aheads before the safety filter brakes.
+
+With the env's dynamics set (``set_dynamics``, done by ``Expert.reset``), a step is safe only if the env
+itself would accept it: the footprint at the predicted pose, with the predicted heading, checked by the
+env's own ``step_agent``. The clearance rule alone let 48 % of the labels of recovery frames within 4 px
+of a wall command a move into it (a pose already closer than ``safe_clearance`` accepts any move that
+does not lower the centre's clearance, while the rotated footprint's corners reach ~3.5 px out).
 """
 
 from __future__ import annotations
@@ -16,6 +22,8 @@ import math
 import numpy as np
 
 from lerobot_matt.envs.world import validation as check
+from lerobot_matt.envs.world.agent import step_agent
+from lerobot_matt.envs.world.params import AgentParams
 
 from .grid import PlanningGrid
 from .params import FollowerParams
@@ -26,7 +34,12 @@ def _clip_axes(a: np.ndarray, bound: float) -> np.ndarray:
 
 
 class PathFollower:
-    """Follows one polyline at a time; ``set_path`` resets the progress cursor."""
+    """Follows one polyline at a time; ``set_path`` resets the progress cursor.
+
+    Invariant: with ``set_dynamics`` called and ``heading`` set to the agent's heading before each
+    decision, every action ``safe`` returns is a move the env accepts (no collision), because the
+    last candidate, a full brake, leaves the pose unchanged.
+    """
 
     def __init__(self, grid: PlanningGrid, params: FollowerParams, momentum: float) -> None:
         check.in_range("PathFollower", "momentum", momentum, 0.0, 1.0, high_open=True)
@@ -39,6 +52,16 @@ class PathFollower:
         self._s = 0.0
         self.distance_to_path = 0.0
         self.safety_interventions = 0
+        self.agent: AgentParams | None = None
+        self.heading = 0.0
+
+    def set_dynamics(self, agent: AgentParams) -> None:
+        """Check every step with the env's own dynamics and footprint (see the module docstring)."""
+        if abs(agent.momentum - self.momentum) > 1e-12:
+            raise ValueError(
+                f"AgentParams.momentum {agent.momentum!r} differs from the follower's {self.momentum!r}"
+            )
+        self.agent = agent
 
     def set_path(self, path: np.ndarray) -> None:
         path = np.asarray(path, dtype=np.float64)
@@ -177,7 +200,11 @@ class PathFollower:
         nxt = pos + m * vel + (1.0 - m) * cand
         c = self.grid.clearance_at(nxt)
         ok = c >= p.safe_clearance and self.grid.segment_clear(pos, nxt, p.safe_clearance)
-        return ok or (here < p.safe_clearance and c >= here and c > 0.0)
+        ok = ok or (here < p.safe_clearance and c >= here and c > 0.0)
+        if ok and self.agent is not None:
+            pose = np.array([pos[0], pos[1], self.heading])
+            ok = not step_agent(pose, vel, cand, self.grid.free, self.agent).collided
+        return ok
 
     def safe(self, pos: np.ndarray, velocity: np.ndarray, action: np.ndarray) -> np.ndarray:
         """Return ``action`` if the predicted next position keeps the footprint clear, else a safer one.

@@ -12,6 +12,7 @@ from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.perturbation import (
     RECOVERY,
     PerturbationConfig,
+    colliding_labels,
     near_wall_start,
     plan_episode,
     repair_stop_labels,
@@ -87,6 +88,19 @@ def test_stop_labels_are_repaired_with_the_next_command() -> None:
     assert repair_stop_labels(slow)[1:] == (0, 0)
 
 
+def test_colliding_labels_counts_moves_into_a_wall() -> None:
+    from lerobot_matt.envs.world import AgentParams
+
+    free = np.ones((40, 40), dtype=bool)
+    free[:, :6] = False  # a wall at x < 6
+    agent = AgentParams(momentum=0.5, heading_smoothing=0.3, swept_collision=False)
+    pose, vel = np.array([10.0, 20.0, np.pi]), np.array([-4.0, 0.0])  # 4 px clear, moving at the wall
+    on, brake, away = np.array([-0.8, 0.0]), -vel / agent.max_step, np.array([0.5, 0.0])
+    states = [(pose, vel)] * 3
+    assert colliding_labels(states, np.stack([on, brake, away]), free, agent) == 1
+    assert colliding_labels(states[:2], np.stack([brake, away]), free, agent) == 0
+
+
 def test_dart_rollout_labels_clean_actions_at_the_reached_states(
     make_config: Callable[..., BuildConfig],
 ) -> None:
@@ -111,6 +125,8 @@ def test_dart_rollout_labels_clean_actions_at_the_reached_states(
     ds = load(config.root)
     rows = read_jsonl(config.root / EPISODES_META)
     assert all(r["perturbation"]["noisy"] and r["perturbation"]["near_wall_start"] for r in rows)
+    # Every stored label is a move the env accepts from its state, also next to a wall.
+    assert [r["colliding_labels"] for r in rows] == [0, 0]
     # Replay episode 0: the env executes label + noise, and each label is what the expert says there.
     row = rows[0]
     noise = plan_episode(perturbation, row["episode_seed"], STEPS).noise

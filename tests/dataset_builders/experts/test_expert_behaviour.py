@@ -168,3 +168,30 @@ def test_runs_in_the_gym_env(preset: str) -> None:
     stats = run_expert_episode(make_expert("time"), env, seed=4, steps=150, map_name="procedural:3")
     assert stats.steps == 150 and stats.collisions == 0
     assert stats.coverage > 0.05
+
+
+@pytest.mark.parametrize("name", ["frontier", "uncertainty", "time"])
+def test_labels_never_command_a_collision_under_recovery_noise(make_env, name: str) -> None:
+    """The label is what a policy learns: from every state the DART noise reaches, including poses a
+    few px from a wall, the expert's clean action must be a move the env accepts."""
+    from lerobot_matt.dataset_builders.perturbation import RECOVERY, plan_episode
+    from lerobot_matt.envs.world.agent import step_agent
+
+    env = make_env("small:1", swept_collision=False)  # the reference dynamics the datasets use
+    steps = 300
+    noise = plan_episode(RECOVERY, 11, steps).noise * 2.0  # twice the recovery noise: more wall contacts
+    env.reset(seed=11)
+    expert = make_expert(name)
+    expert.reset(env.occupancy, env.params, np.random.default_rng(11))
+    agent, free = env.params.agent, env.occupancy.free
+    near_wall = contacts = 0
+    for t in range(steps):
+        ws = env.world_state
+        label = expert.act(ExpertView.from_world_state(ws))
+        move = step_agent(ws.pose, ws.velocity, label * agent.max_step, free, agent)
+        assert not move.collided, f"{name}: the label at step {t} moves into a wall"
+        x, y = (round(float(v)) for v in ws.pose[:2])
+        near_wall += bool(env.occupancy.dist[y, x] < 6.0)
+        _, _, _, _, info = env.step(np.clip(label + noise[t], -1.0, 1.0))
+        contacts += info["collided"]
+    assert contacts > 0 and near_wall > 0, "the noise never pushed the agent to a wall: the test is void"

@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 import os
 import re
+import signal
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -39,6 +41,41 @@ def _report():
 
 atexit.register(_report)
 """
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _launch(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float) -> tuple[int, str]:
+    """Run the launch in its own process group on a fresh rendezvous port; on a timeout kill the whole
+    group (torchrun and both workers), print what it wrote, and try once more.
+
+    The two-process gloo launch has hung once in 20 CI runs on a loaded 2-core box while it passes in
+    20 s alone: a retry with the first try's output printed keeps such a stall visible without failing
+    the suite, while a real failure (a non-zero exit) still fails at once.
+    """
+    for attempt in (1, 2):
+        port = ["--main_process_port", str(_free_port())]
+        proc = subprocess.Popen(
+            [cmd[0], cmd[1], *port, *cmd[2:]],
+            cwd=cwd,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+        try:
+            out, _ = proc.communicate(timeout=timeout)
+            return proc.returncode, out
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, _ = proc.communicate()
+            print(f"accelerate launch attempt {attempt} timed out after {timeout} s; output:\n{out[-6000:]}")
+    raise AssertionError(f"accelerate launch timed out twice ({timeout} s each); see the captured output")
 
 
 @pytest.mark.slow
@@ -79,9 +116,8 @@ def test_accelerate_two_cpu_processes_train_save_once_and_load(tmp_path: Path) -
         *tiny_cli_flags("matt_diff"),
         f"--output_dir={out}",
     ]
-    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=400)
-    log = proc.stdout + proc.stderr
-    assert proc.returncode == 0, log[-6000:]
+    returncode, log = _launch(cmd, tmp_path, env, timeout=300)
+    assert returncode == 0, log[-6000:]
 
     # The two processes' lines may interleave without a newline between them.
     probes = sorted(re.findall(r"PROBE rank=(\d) known=(True|False) patch=(True|False)", log))
