@@ -51,28 +51,21 @@ def format_totals(totals: dict[str, Any]) -> list[str]:
     fb = totals["expert_fallbacks"]
     kinds = ", ".join(f"{k} {v}" for k, v in fb.items()) or "none"
     rate = sum(fb.values()) / totals["expert_decisions"] if totals["expert_decisions"] else 0.0
-    return (
-        [
-            f"expert fallbacks: {sum(fb.values())} in {totals['expert_decisions']} decisions "
-            f"({100 * rate:.2f} %): {kinds}",
-            f"recovery data: {totals['noisy_episodes']} noisy episodes, {totals['near_wall_starts']} near-wall "
-            f"starts, {totals['blocked_steps']} blocked steps; stop labels repaired "
-            f"{totals['stop_labels_repaired']}, trailing stop frames dropped {totals['stop_frames_dropped']}",
-        ]
-        + (
-            [
-                f"labels that would move the agent into a wall: {totals['colliding_labels']} "
-                f"({totals['episodes_label_checked']} episodes checked)"
-            ]
-            if totals.get("episodes_label_checked")
-            else []
+    lines = [
+        f"expert fallbacks: {sum(fb.values())} in {totals['expert_decisions']} decisions "
+        f"({100 * rate:.2f} %): {kinds}",
+        f"recovery data: {totals['noisy_episodes']} noisy episodes, {totals['near_wall_starts']} near-wall "
+        f"starts, {totals['blocked_steps']} blocked steps; stop labels repaired "
+        f"{totals['stop_labels_repaired']}, trailing stop frames dropped {totals['stop_frames_dropped']}",
+    ]
+    if totals.get("episodes_label_checked"):
+        lines.append(
+            f"labels that would move the agent into a wall: {totals['colliding_labels']} "
+            f"({totals['episodes_label_checked']} episodes checked)"
         )
-        + (
-            [
-                f"dagger data: {totals['dagger_episodes']} policy-driven episodes, {totals['policy_steps']} "
-                "steps executed by the policy (labels from the experts)"
-            ]
-            if totals.get("dagger_episodes")
-            else []
+    if totals.get("dagger_episodes"):
+        lines.append(
+            f"dagger data: {totals['dagger_episodes']} policy-driven episodes, {totals['policy_steps']} "
+            "steps executed by the policy (labels from the experts)"
         )
-    )
+    return lines

@@ -19,7 +19,9 @@ from lerobot_matt.dataset_builders.config import PROCEDURAL, BuildConfig
 from lerobot_matt.dataset_builders.dataset_episode import COLUMNS, DatasetEpisode, stack_frames
 from lerobot_matt.dataset_builders.features import encode_ego_map
 from lerobot_matt.dataset_builders.perturbation import (
+    STOP_NORM,
     colliding_labels,
+    make_repairs_safe,
     near_wall_start,
     plan_episode,
     repair_stop_labels,
@@ -124,7 +126,10 @@ class ExpertEpisodeSource:
                 end_reason = "terminated" if terminated else "truncated"
                 done = True
                 break
-        actions, repaired, dropped = repair_stop_labels(np.stack(cols["action"]))
+        recorded = np.stack(cols["action"])
+        actions, repaired, dropped = repair_stop_labels(recorded)
+        stops = np.linalg.norm(recorded, axis=1) < STOP_NORM
+        actions = make_repairs_safe(actions, stops, states, u.occupancy.free, u.params.agent)
         keep = len(actions) - dropped
         if keep == 0:
             raise RuntimeError(

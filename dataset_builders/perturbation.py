@@ -155,6 +155,37 @@ def repair_stop_labels(actions: np.ndarray) -> tuple[np.ndarray, int, int]:
     return out, repaired, trailing
 
 
+def _collides(
+    pose: np.ndarray, velocity: np.ndarray, label: np.ndarray, free: np.ndarray, agent: AgentParams
+) -> bool:
+    return step_agent(pose, velocity, np.asarray(label) * agent.max_step, free, agent).collided
+
+
+def make_repairs_safe(
+    labels: np.ndarray,
+    repaired: np.ndarray,
+    states: list[tuple[np.ndarray, np.ndarray]],
+    free: np.ndarray,
+    agent: AgentParams,
+) -> np.ndarray:
+    """A repaired stop label is a command from a later state; where it would move the agent into a wall
+    from its own state, take the largest of its halves (1/2, 1/4, 1/8) that does not, else the full
+    brake (v' = 0). ``repaired`` (T,) marks the repaired frames; the others are left as they are."""
+    out = np.array(labels, copy=True)
+    m = agent.momentum
+    for t in np.flatnonzero(repaired):
+        pose, velocity = states[t]
+        if not _collides(pose, velocity, out[t], free, agent):
+            continue
+        brake = np.clip(-m * np.asarray(velocity) / ((1.0 - m) * agent.max_step), -1.0, 1.0)
+        candidates = [out[t] * 0.5**k for k in (1, 2, 3)] + [brake]
+        for cand in candidates:
+            if float(np.linalg.norm(cand)) >= STOP_NORM and not _collides(pose, velocity, cand, free, agent):
+                out[t] = cand.astype(out.dtype)
+                break
+    return out
+
+
 def colliding_labels(
     states: list[tuple[np.ndarray, np.ndarray]], labels: np.ndarray, free: np.ndarray, agent: AgentParams
 ) -> int:
@@ -162,6 +193,6 @@ def colliding_labels(
     executed from the recorded state (pose, velocity) with the env's own dynamics. A label is what the
     policy learns to do in that state, so on a recovery dataset this should be 0."""
     return sum(
-        step_agent(pose, velocity, np.asarray(label) * agent.max_step, free, agent).collided
+        _collides(pose, velocity, label, free, agent)
         for (pose, velocity), label in zip(states, labels, strict=True)
     )

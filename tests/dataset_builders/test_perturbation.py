@@ -13,6 +13,7 @@ from lerobot_matt.dataset_builders.perturbation import (
     RECOVERY,
     PerturbationConfig,
     colliding_labels,
+    make_repairs_safe,
     near_wall_start,
     plan_episode,
     repair_stop_labels,
@@ -137,3 +138,18 @@ def test_dart_rollout_labels_clean_actions_at_the_reached_states(
     assert env.unwrapped.occupancy.dist[int(start_xy[1]), int(start_xy[0])] <= perturbation.near_wall_max_px
     assert config.to_dict()["perturbation"] == perturbation.to_dict()
     assert BuildConfig.from_dict(config.to_dict()).perturbation == perturbation
+
+
+def test_a_repaired_stop_label_that_would_collide_is_made_safe() -> None:
+    from lerobot_matt.envs.world import AgentParams
+
+    free = np.ones((40, 40), dtype=bool)
+    free[:, :6] = False
+    agent = AgentParams(momentum=0.5, heading_smoothing=0.3, swept_collision=False)
+    pose, vel = np.array([10.0, 20.0, np.pi]), np.array([-4.0, 0.0])
+    into = np.array([-0.8, 0.0], dtype=np.float32)  # the later command, copied onto this stop frame
+    labels = np.stack([into, into])
+    out = make_repairs_safe(labels, np.array([True, False]), [(pose, vel)] * 2, free, agent)
+    assert colliding_labels([(pose, vel)], out[:1], free, agent) == 0
+    assert np.linalg.norm(out[0]) > 0  # still a command, not a stop
+    np.testing.assert_array_equal(out[1], into)  # an expert's own label is never changed
