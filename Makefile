@@ -70,6 +70,8 @@ reproduce: $(STAMP)
 
 # The shipped model pretrained/matt_diff_cpu (docs/policy.md): recovery data on procedural plans only
 # (evaluation_map.png stays out of distribution), the cpu preset, the figures its slow test re-checks.
+# The shipped weights were trained on this recipe's data before the experts' near-wall label fix; the
+# model this target trains now is the "fixed labels" model of docs/policy.md section 10 (within noise).
 SHIP ?= outputs/ship
 .PHONY: ship
 ship: $(STAMP)
