@@ -218,7 +218,9 @@ def measure_training(
     batches = itertools.cycle(loader) if len(loader) > 0 else None
     if batches is None:
         raise ValueError(f"dataset at {root} has fewer than batch_size={batch_size} samples")
-    optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.optimizer_lr)
+    # The preset's own optimizer and lerobot-train's gradient clipping (the fused Adam is part of the step).
+    opt_cfg = cfg.get_optimizer_preset()
+    optimizer = opt_cfg.build(policy.parameters())
 
     def step() -> tuple[float, float]:
         t0 = time.perf_counter()
@@ -226,6 +228,7 @@ def measure_training(
         t1 = time.perf_counter()
         loss, _ = policy.forward(pre(batch))
         loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), opt_cfg.grad_clip_norm)
         optimizer.step()
         optimizer.zero_grad()
         return t1 - t0, time.perf_counter() - t0

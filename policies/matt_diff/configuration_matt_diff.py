@@ -14,9 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim.optimizers import AdamConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
 from lerobot_matt.envs.world import validation as check
+from lerobot_matt.policies.fused_adam import FusedAdamConfig
 from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
 from lerobot_matt.policies.matt_diff.features import OBSERVATION_KEYS
 from lerobot_matt.policies.matt_diff.safe_sampling import TIE_BREAKS, SafetyDynamics
@@ -93,8 +95,9 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     safe_n_candidates: int = 8
     safe_comfort_px: float = 10.0
     # Among the candidates that tie at the comfort cap: "motion" (the one that keeps the agent's current
-    # direction; select_chunk) or "draw" (the earliest, the policy's own sample: the only rule before
-    # this field existed; a config saved without it loads with "motion").
+    # direction; select_chunk), "draw" (the earliest, the policy's own sample: the only rule before
+    # this field existed; a config saved without it loads with "motion") or "explore" (the one ending
+    # in the least explored part of the ego map).
     safe_tie_break: str = "motion"
     safe_margin_px: float = 0.5
     safe_max_step_px: float | None = None
@@ -117,6 +120,9 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
 
     # The reference implementation's learning rate; LeRobot's Adam + cosine schedule otherwise.
     optimizer_lr: float = 3e-4
+    # DiffusionConfig's Adam on torch's fused kernel (policies/fused_adam.py); the same update, and on CPU
+    # torch otherwise loops over the parameter tensors (a tenth of the cpu preset's step). False: LeRobot's.
+    optimizer_fused: bool = True
     scheduler_warmup_steps: int = 100
 
     # Offline by default: the base default True makes lerobot-train demand a --policy.repo_id.
@@ -208,6 +214,16 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
             )
         except ValueError as exc:
             raise ValueError(f"MattDiffConfig.safe_*: {exc}") from None
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        if not self.optimizer_fused:
+            return super().get_optimizer_preset()
+        return FusedAdamConfig(
+            lr=self.optimizer_lr,
+            betas=self.optimizer_betas,
+            eps=self.optimizer_eps,
+            weight_decay=self.optimizer_weight_decay,
+        )
 
     @property
     def motion_dim(self) -> int:

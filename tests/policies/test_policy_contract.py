@@ -122,6 +122,7 @@ ADDED_SINCE_SAVED: dict[str, dict[str, object]] = {
         "clearance_sectors": 16,
         "clearance_range_cells": 20,
         "sample_temperature": 1.0,
+        "optimizer_fused": True,
     }
 }
 
