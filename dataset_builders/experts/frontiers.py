@@ -136,7 +136,7 @@ def frontier_candidates(
     if n <= 1:
         return []
     cy, cx = np.nonzero(frontier)
-    lab = labels[cy, cx]
+    lab = labels[cy, cx].astype(np.intp)  # cv2 types labels as int or float; they are int32
     sizes = stats[:, cv2.CC_STAT_AREA]
     keep = (sizes[lab] >= params.min_cluster_cells) & (maps.gain[cy, cx] >= params.min_gain_px)
     if not keep.any():
