@@ -158,12 +158,18 @@ def fast_query_hf_dataset(self: DatasetReader, query_indices: dict[str, list[int
     if hf_dataset is None or getattr(hf_dataset, "_indices", None) is not None:
         return _ORIGINAL_QUERY(self, query_indices)
     table = hf_dataset.data
+    # pyarrow rebuilds the name list on every access (about 0.1 ms with our extension types): per table.
+    cached = getattr(self, "_lerobot_matt_columns", None)
+    if cached is None or cached[0] is not table:
+        cached = (table, frozenset(table.column_names))
+        self._lerobot_matt_columns = cached  # type: ignore[attr-defined]
+    columns = cached[1]
     result: dict = {}
     fallback: dict[str, list[int]] = {}
     for key, q_idx in query_indices.items():
         if key in self._meta.video_keys:
             continue
-        if key not in table.column_names:
+        if key not in columns:
             fallback[key] = q_idx
             continue
         rows = (
@@ -190,16 +196,17 @@ class _BaseRowView:
     that the delta query overwrites anyway (LeRobot decodes the ego map once more for nothing there);
     every other access goes to the real dataset."""
 
-    def __init__(self, real: Any, view: Any, skipped: frozenset[str]) -> None:
+    def __init__(self, real: Any, view: Any, skipped: frozenset[str], columns: tuple[str, ...]) -> None:
         self._real = real
         self._view = view
         self._skipped = skipped
+        self._columns = columns  # real.column_names, read once per reader (pyarrow rebuilds the list)
 
     def __getitem__(self, key: Any) -> Any:
         if isinstance(key, int | np.integer):
             row = self._view[int(key)]
             # Same keys in the same order as the full row; the skipped values are replaced by get_item.
-            return {col: (None if col in self._skipped else row[col]) for col in self._real.column_names}
+            return {col: (None if col in self._skipped else row[col]) for col in self._columns}
         return self._real[key]
 
     def __getattr__(self, name: str) -> Any:
@@ -225,22 +232,25 @@ def _base_row_view(reader: DatasetReader) -> _BaseRowView | None:
         or getattr(hf_dataset, "_indices", None) is not None
     ):
         return None
-    skipped = frozenset(
-        key
-        for key in reader.delta_indices
-        if key in hf_dataset.column_names
-        and key not in reader._meta.video_keys
-        and key not in _BASE_ROW_COLUMNS
-    )
-    if not skipped:
-        return None
+    # Cached per reader: pyarrow rebuilds column_names on every access (about 0.1 ms per call with our
+    # extension types, a third of a sample's loading time when read per sample).
+    keys = tuple(reader.delta_indices)
     cached = getattr(reader, "_lerobot_matt_row_view", None)
-    if cached is None or cached[0] is not hf_dataset or cached[1] != skipped:
-        keep = [col for col in hf_dataset.column_names if col not in skipped]
+    if cached is None or cached[0] is not hf_dataset or cached[1] != keys:
+        columns = tuple(hf_dataset.column_names)
+        skipped = frozenset(
+            key
+            for key in keys
+            if key in columns and key not in reader._meta.video_keys and key not in _BASE_ROW_COLUMNS
+        )
         # select_columns keeps the transform (hf_transform_to_torch), so the kept values are LeRobot's.
-        cached = (hf_dataset, skipped, hf_dataset.select_columns(keep))
+        view = hf_dataset.select_columns([c for c in columns if c not in skipped]) if skipped else None
+        cached = (hf_dataset, keys, skipped, columns, view)
         reader._lerobot_matt_row_view = cached  # type: ignore[attr-defined]
-    return _BaseRowView(hf_dataset, cached[2], skipped)
+    _, _, skipped, columns, view = cached
+    if view is None:
+        return None
+    return _BaseRowView(hf_dataset, view, skipped, columns)
 
 
 def fast_get_item(self: DatasetReader, idx: Any) -> dict:
@@ -268,7 +278,9 @@ def _reduce_reader(self: DatasetReader, protocol: int) -> tuple[Any, ...]:
     # Other datasets' readers pickle exactly as without the plugin.
     if not is_project_reader(self):
         return _ORIGINAL_REDUCE_EX(self, protocol)
-    return (_rebuild_reader, (type(self), dict(self.__dict__)))
+    # The per-reader caches (_lerobot_matt_*) hold tables and views; a worker rebuilds them on first use.
+    state = {k: v for k, v in self.__dict__.items() if not k.startswith("_lerobot_matt_")}
+    return (_rebuild_reader, (type(self), state))
 
 
 def apply() -> None:

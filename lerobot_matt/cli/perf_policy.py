@@ -233,7 +233,9 @@ def measure_training(
         optimizer.zero_grad()
         return t1 - t0, time.perf_counter() - t0
 
-    for _ in range(2):  # warm-up: worker start, first allocations
+    # Warm-up, one block: the worker's start and its first reads of the dataset files (2 steps left the
+    # first timed block of the cpu preset waiting 23 % of the time for data, the later ones 5-10 %).
+    for _ in range(max(2, steps)):
         step()
     rates, shares, step_ms = [], [], []
     for _ in range(repeats):

@@ -2,6 +2,7 @@ import pytest
 import torch
 
 from lerobot_matt.policies.matt_diff.encoders import MapEncoder, MapEncoderConfig, PerformerConfig
+from lerobot_matt.policies.matt_diff.encoders.map_encoder import block_mean
 
 
 def small_config(**kw: object) -> MapEncoderConfig:
@@ -66,3 +67,11 @@ def test_integer_codes_equal_float_map() -> None:
     enc = MapEncoder(small_config()).eval()
     codes = torch.randint(0, 256, (2, 4, 128, 128))
     torch.testing.assert_close(enc(codes), enc(codes.float() / 255.0), rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("p", [1, 2, 4])
+def test_block_mean_is_avg_pool2d_bit_for_bit(p: int) -> None:
+    gen = torch.Generator().manual_seed(p)
+    x = torch.rand(3, 4, 32, 32, generator=gen)
+    x[:, 2] = torch.randint(0, 256, (3, 32, 32), generator=gen).float() / 255  # the visit channel's levels
+    assert torch.equal(block_mean(x, p), torch.nn.functional.avg_pool2d(x, p))
