@@ -86,6 +86,33 @@ def test_patched_tensors_are_writable_copies(built: Callable[..., BuildConfig]) 
     assert again["observation.state"].abs().sum() > 0
 
 
+def test_column_names_are_read_once_per_reader_and_not_pickled(
+    built: Callable[..., BuildConfig], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import pickle
+
+    from datasets.table import Table
+
+    config = built(episodes=1, max_steps=8)
+    ds = load(config.root, delta_timestamps=training_delta_timestamps())
+    ds[0]  # builds the per-reader caches
+    reads = 0
+    original = Table.column_names
+
+    def counting(self: Table) -> list[str]:
+        nonlocal reads
+        reads += 1
+        return original.fget(self)  # type: ignore[attr-defined]
+
+    monkeypatch.setattr(Table, "column_names", property(counting))
+    for i in range(8):
+        ds[i]
+    # pyarrow rebuilds the list on every access (0.1 ms): none per sample once the reader is warm.
+    assert reads == 0
+    state = pickle.loads(pickle.dumps(ds.reader)).__dict__
+    assert not [k for k in state if k.startswith("_lerobot_matt_")]
+
+
 def test_patch_reaches_spawned_workers_that_never_import_the_plugin(
     built: Callable[..., BuildConfig], tmp_path
 ) -> None:
