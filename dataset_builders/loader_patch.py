@@ -150,6 +150,17 @@ def _column_rows(table: Any, key: str, rows: Sequence[int]) -> torch.Tensor:
     return _as_torch_like_lerobot(values, len(row_idx), shape)
 
 
+def _column_names(reader: DatasetReader, hf_dataset: Any) -> tuple[str, ...]:
+    """``hf_dataset.column_names``, read once per dataset object and cached on the reader: pyarrow
+    rebuilds the list on every access (about 0.1 ms with our extension types, a third of a sample's
+    loading time when read per sample)."""
+    cached = getattr(reader, "_lerobot_matt_columns", None)
+    if cached is None or cached[0] is not hf_dataset:
+        cached = (hf_dataset, tuple(hf_dataset.column_names))
+        reader._lerobot_matt_columns = cached  # type: ignore[attr-defined]
+    return cached[1]
+
+
 def fast_query_hf_dataset(self: DatasetReader, query_indices: dict[str, list[int]]) -> dict:
     """Drop-in replacement for ``DatasetReader._query_hf_dataset`` (same arguments, same results)."""
     if not is_project_reader(self):
@@ -158,12 +169,7 @@ def fast_query_hf_dataset(self: DatasetReader, query_indices: dict[str, list[int
     if hf_dataset is None or getattr(hf_dataset, "_indices", None) is not None:
         return _ORIGINAL_QUERY(self, query_indices)
     table = hf_dataset.data
-    # pyarrow rebuilds the name list on every access (about 0.1 ms with our extension types): per table.
-    cached = getattr(self, "_lerobot_matt_columns", None)
-    if cached is None or cached[0] is not table:
-        cached = (table, frozenset(table.column_names))
-        self._lerobot_matt_columns = cached  # type: ignore[attr-defined]
-    columns = cached[1]
+    columns = _column_names(self, hf_dataset)
     result: dict = {}
     fallback: dict[str, list[int]] = {}
     for key, q_idx in query_indices.items():
@@ -200,7 +206,7 @@ class _BaseRowView:
         self._real = real
         self._view = view
         self._skipped = skipped
-        self._columns = columns  # real.column_names, read once per reader (pyarrow rebuilds the list)
+        self._columns = columns  # real.column_names (_column_names: pyarrow rebuilds the list per access)
 
     def __getitem__(self, key: Any) -> Any:
         if isinstance(key, int | np.integer):
@@ -232,12 +238,10 @@ def _base_row_view(reader: DatasetReader) -> _BaseRowView | None:
         or getattr(hf_dataset, "_indices", None) is not None
     ):
         return None
-    # Cached per reader: pyarrow rebuilds column_names on every access (about 0.1 ms per call with our
-    # extension types, a third of a sample's loading time when read per sample).
     keys = tuple(reader.delta_indices)
+    columns = _column_names(reader, hf_dataset)
     cached = getattr(reader, "_lerobot_matt_row_view", None)
     if cached is None or cached[0] is not hf_dataset or cached[1] != keys:
-        columns = tuple(hf_dataset.column_names)
         skipped = frozenset(
             key
             for key in keys
@@ -245,9 +249,9 @@ def _base_row_view(reader: DatasetReader) -> _BaseRowView | None:
         )
         # select_columns keeps the transform (hf_transform_to_torch), so the kept values are LeRobot's.
         view = hf_dataset.select_columns([c for c in columns if c not in skipped]) if skipped else None
-        cached = (hf_dataset, keys, skipped, columns, view)
+        cached = (hf_dataset, keys, skipped, view)
         reader._lerobot_matt_row_view = cached  # type: ignore[attr-defined]
-    _, _, skipped, columns, view = cached
+    _, _, skipped, view = cached
     if view is None:
         return None
     return _BaseRowView(hf_dataset, view, skipped, columns)
