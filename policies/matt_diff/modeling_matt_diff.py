@@ -46,6 +46,7 @@ from lerobot_matt.policies.matt_diff.encoders.egocentric import (
     ego_motion,
     world_to_agent_vectors,
 )
+from lerobot_matt.policies.matt_diff.fast_mish import replace_mish
 from lerobot_matt.policies.matt_diff.features import (
     OBS_EGO_MAP,
     OBS_TARGET_MASK,
@@ -74,6 +75,8 @@ class MattDiffModel(DiffusionModel):
         self.config = config
         self.frame_encoder = FrameEncoder(config.frame_encoder_config())
         self.unet = DiffusionConditionalUnet1d(config, global_cond_dim=config.global_cond_dim)
+        if config.fast_kernels:
+            replace_mish(self.unet)
         if config.compile_model:
             self.unet = torch.compile(self.unet, mode=config.compile_mode)  # type: ignore[assignment]
         self.noise_scheduler = _make_noise_scheduler(

@@ -123,7 +123,9 @@ ADDED_SINCE_SAVED: dict[str, dict[str, object]] = {
         "clearance_range_cells": 20,
         "sample_temperature": 1.0,
         "optimizer_fused": True,
-    }
+        "fast_kernels": False,
+    },
+    "matt_bc": {"fast_kernels": False},
 }
 
 

@@ -12,10 +12,11 @@ import math
 from dataclasses import dataclass, field
 
 import torch
+import torch.nn.functional as F
 from einops import rearrange
 from torch import Tensor, nn
 
-from lerobot_matt.dataset_builders.features import decode_ego_map
+from lerobot_matt.dataset_builders.features import EGO_LEVELS, decode_ego_map
 from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.matt_diff.encoders.performer import Performer, PerformerConfig
 
@@ -32,6 +33,10 @@ class MapEncoderConfig:
     token_stages: indices of the stages whose feature maps become tokens (multi-resolution).
     patch_sizes: patch side per token stage (non-overlapping).
     performer: the transformer; its ``dim`` is the embedding width E.
+    fast_kernels: the same function computed with less work (``MattEncoderFields.fast_kernels``): the
+        input affine folded into the first convolution's weight, and integer codes pooled before they
+        are decoded. Equal to the plain path to float32 rounding (tested); False keeps a checkpoint's
+        outputs bit for bit.
     """
 
     in_channels: int = 4
@@ -41,6 +46,7 @@ class MapEncoderConfig:
     token_stages: tuple[int, ...] = (1, 2)
     patch_sizes: tuple[int, ...] = (4, 2)
     performer: PerformerConfig = field(default_factory=PerformerConfig)
+    fast_kernels: bool = False
 
     def __post_init__(self) -> None:
         check.positive_int("MapEncoderConfig", "in_channels", self.in_channels)
@@ -108,6 +114,19 @@ class _ConvStage(nn.Module):
     def forward(self, x: Tensor) -> Tensor:
         return self.net(x)
 
+    def forward_affine(self, x: Tensor, scale: Tensor, bias: Tensor) -> Tensor:
+        """``forward(x * scale + bias)`` for per-channel scale, bias (Ci, 1, 1), with the affine folded
+        into the first convolution: conv(x s + b, w) = conv(x, w s) + conv(b, w) under zero padding. The
+        input then needs no gradient, which was most of the stem's backward (14.2 -> 5.3 ms for a
+        training batch of 32 x 4 x 64 x 64 on one thread, 2026-12-20)."""
+        conv = self.net[0]
+        assert isinstance(conv, nn.Conv2d)
+        weight = conv.weight * rearrange(scale, "c 1 1 -> 1 c 1 1")
+        bias_map = rearrange(bias, "c 1 1 -> 1 c 1 1").expand(1, -1, *x.shape[-2:])  # (1, Ci, S, S)
+        y = F.conv2d(x, weight, stride=conv.stride, padding=conv.padding)
+        y = y + F.conv2d(bias_map, conv.weight, stride=conv.stride, padding=conv.padding)
+        return self.net[1:](y)
+
 
 def sinusoidal_positions_2d(rows: int, cols: int, dim: int) -> Tensor:
     """(rows * cols, dim) fixed 2-D sine/cosine positions, row-major; dim must be divisible by 4."""
@@ -122,17 +141,30 @@ def sinusoidal_positions_2d(rows: int, cols: int, dim: int) -> Tensor:
     return rearrange(torch.cat([row_pe, col_pe], dim=-1), "r c d -> (r c) d")
 
 
-def block_mean(x: Tensor, p: int) -> Tensor:
-    """x (N, C, H, W) -> (N, C, H/p, W/p), the mean of each p x p block: ``avg_pool2d(x, p)`` bit for bit
-    (the same summation order, row by row, then one division), as p * p strided adds. On CPU
-    ``avg_pool2d`` took 7.3 ms for a training batch of ego maps (32 x 4 x 128 x 128), this 1.4 ms."""
-    if p == 1:
-        return x
+def block_sum(x: Tensor, p: int) -> Tensor:
+    """x (N, C, H, W) -> (N, C, H/p, W/p), the sum of each p x p block as p * p strided adds, row by row
+    (``avg_pool2d``'s summation order)."""
     terms = [x[..., i::p, j::p] for i in range(p) for j in range(p)]
     out = terms[0] + terms[1]
     for term in terms[2:]:
         out += term
-    return out / (p * p)
+    return out
+
+
+def block_mean(x: Tensor, p: int) -> Tensor:
+    """x (N, C, H, W) -> (N, C, H/p, W/p), the mean of each p x p block: ``avg_pool2d(x, p)`` bit for bit
+    (the same summation order, then one division). On CPU ``avg_pool2d`` took 7.3 ms for a training
+    batch of ego maps (32 x 4 x 128 x 128), this 1.4 ms."""
+    return x if p == 1 else block_sum(x, p) / (p * p)
+
+
+def pooled_ego_map(ego_map: Tensor, p: int) -> Tensor:
+    """``block_mean(decode_ego_map(ego_map), p)`` to float32 rounding. Integer codes (a training batch)
+    are block-summed as exact integers in float32 and divided once, instead of dividing every cell
+    (12.9 -> 5.8 ms for a batch of 32 on one thread, 2026-12-20); floats (an env observation) as before."""
+    if ego_map.is_floating_point() or p == 1:
+        return block_mean(decode_ego_map(ego_map), p)
+    return block_sum(ego_map.to(torch.float32), p) / float(EGO_LEVELS * p * p)
 
 
 class MapEncoder(nn.Module):
@@ -172,11 +204,17 @@ class MapEncoder(nn.Module):
             raise ValueError(
                 f"MapEncoder expects ego_map of shape (N, *{expected}), got {tuple(ego_map.shape)}"
             )
-        x = decode_ego_map(ego_map)
-        x = block_mean(x, cfg.input_pool)  # (N, C, S/p, S/p)
-        x = x * self.in_scale + self.in_bias
         feats = []
-        for conv_stage in self.stages:
+        if cfg.fast_kernels:
+            x = pooled_ego_map(ego_map, cfg.input_pool)  # (N, C, S/p, S/p)
+            first = self.stages[0]
+            assert isinstance(first, _ConvStage)
+            x = first.forward_affine(x, self.in_scale, self.in_bias)
+        else:
+            x = block_mean(decode_ego_map(ego_map), cfg.input_pool)  # (N, C, S/p, S/p)
+            x = self.stages[0](x * self.in_scale + self.in_bias)
+        feats.append(x)
+        for conv_stage in self.stages[1:]:
             x = conv_stage(x)
             feats.append(x)
         token_sets = []

@@ -128,7 +128,7 @@ def test_presets_build_valid_configs(name: str) -> None:
 
 
 # Fields whose default stays off so that configs saved before them load unchanged; the preset turns them on.
-OFF_FOR_SAVED_CONFIGS = {"clearance_input": True}
+OFF_FOR_SAVED_CONFIGS = {"clearance_input": True, "fast_kernels": True}
 
 
 def test_cpu_preset_equals_the_defaults() -> None:

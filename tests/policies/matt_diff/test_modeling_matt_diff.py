@@ -37,6 +37,28 @@ def test_training_forward_and_backward(
         assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in module.parameters())
 
 
+def test_fast_kernels_give_the_same_loss_and_gradients(
+    make_config: Callable[..., MattDiffConfig], make_window: Callable
+) -> None:
+    plain = build(make_config(), seed=5).train()
+    fast = build(make_config(fast_kernels=True), seed=5).train()
+    assert not any(isinstance(m, torch.nn.Mish) for m in fast.modules())
+    assert any(isinstance(m, torch.nn.Mish) for m in plain.modules())  # a config without the field: torch's
+    fast.load_state_dict(plain.state_dict())
+    # 48 windows: the U-Net's activations are above the size from which the exp-based Mish runs.
+    window = make_window(plain.config, batch=48, seed=2)
+    losses = []
+    for policy in (plain, fast):
+        torch.manual_seed(0)  # the same training noise and timesteps
+        loss, _ = policy.forward(window)
+        loss.backward()
+        losses.append(loss)
+    torch.testing.assert_close(losses[1], losses[0], rtol=1e-5, atol=1e-6)
+    for (name, p_plain), p_fast in zip(plain.named_parameters(), fast.parameters(), strict=True):
+        if p_plain.grad is not None:
+            torch.testing.assert_close(p_fast.grad, p_plain.grad, rtol=1e-3, atol=1e-5, msg=name)
+
+
 def test_global_conditioning_shape(make_config: Callable[..., MattDiffConfig], make_window: Callable) -> None:
     cfg = make_config(n_obs_steps=3)
     policy = build(cfg)

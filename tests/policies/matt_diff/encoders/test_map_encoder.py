@@ -1,8 +1,9 @@
 import pytest
 import torch
 
+from lerobot_matt.dataset_builders.features import decode_ego_map
 from lerobot_matt.policies.matt_diff.encoders import MapEncoder, MapEncoderConfig, PerformerConfig
-from lerobot_matt.policies.matt_diff.encoders.map_encoder import block_mean
+from lerobot_matt.policies.matt_diff.encoders.map_encoder import block_mean, pooled_ego_map
 
 
 def small_config(**kw: object) -> MapEncoderConfig:
@@ -75,3 +76,33 @@ def test_block_mean_is_avg_pool2d_bit_for_bit(p: int) -> None:
     x = torch.rand(3, 4, 32, 32, generator=gen)
     x[:, 2] = torch.randint(0, 256, (3, 32, 32), generator=gen).float() / 255  # the visit channel's levels
     assert torch.equal(block_mean(x, p), torch.nn.functional.avg_pool2d(x, p))
+
+
+@pytest.mark.parametrize("p", [1, 2, 4])
+def test_pooled_ego_map_equals_block_mean_of_the_decoded_map(p: int) -> None:
+    codes = torch.randint(0, 256, (3, 4, 32, 32), generator=torch.Generator().manual_seed(p))
+    expected = block_mean(decode_ego_map(codes), p)
+    torch.testing.assert_close(pooled_ego_map(codes, p), expected, rtol=0, atol=2e-7)
+    floats = decode_ego_map(codes)
+    assert torch.equal(pooled_ego_map(floats, p), expected)  # an env observation: the plain path
+
+
+@pytest.mark.parametrize("input_pool", [1, 2])
+def test_fast_kernels_compute_the_same_function_and_gradients(input_pool: int) -> None:
+    plain = MapEncoder(small_config(input_pool=input_pool))
+    fast = MapEncoder(small_config(input_pool=input_pool, fast_kernels=True))
+    with torch.no_grad():  # a trained, non-trivial input affine (the fold is exact only if done right)
+        plain.in_scale.copy_(torch.rand(4, 1, 1) + 0.5)
+        plain.in_bias.copy_(torch.randn(4, 1, 1))
+    fast.load_state_dict(plain.state_dict())  # the same parameters, the same keys
+    for ego_map in (torch.randint(0, 256, (3, 4, 128, 128)), torch.rand(3, 4, 128, 128)):
+        out_plain, out_fast = plain(ego_map), fast(ego_map)
+        torch.testing.assert_close(out_fast, out_plain, rtol=1e-5, atol=1e-5)
+        plain.zero_grad()
+        fast.zero_grad()
+        weights = torch.randn_like(out_plain)
+        (out_plain * weights).sum().backward()
+        (out_fast * weights).sum().backward()
+        for (name, p_plain), p_fast in zip(plain.named_parameters(), fast.parameters(), strict=True):
+            assert p_plain.grad is not None and p_fast.grad is not None, name
+            torch.testing.assert_close(p_fast.grad, p_plain.grad, rtol=1e-4, atol=1e-5, msg=name)
