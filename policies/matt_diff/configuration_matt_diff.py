@@ -100,6 +100,10 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     # in the least explored part of the ego map).
     safe_tie_break: str = "motion"
     safe_margin_px: float = 0.5
+    # Also require clearance along the path without momentum (SafetyDynamics.robust_momentum), so that
+    # one config stays clear in an env whose dynamics lack the training data's momentum (the paper
+    # protocol). Off by default so that configs saved before the field load unchanged.
+    safe_robust_momentum: bool = False
     safe_max_step_px: float | None = None
     safe_momentum: float | None = None
     safe_footprint_px: float | None = None
@@ -211,6 +215,7 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
                 px_per_cell=float(self.safe_px_per_cell),  # type: ignore[arg-type]
                 ego_size=self.map_size,
                 margin_px=self.safe_margin_px,
+                robust_momentum=self.safe_robust_momentum,
             )
         except ValueError as exc:
             raise ValueError(f"MattDiffConfig.safe_*: {exc}") from None

@@ -13,8 +13,9 @@ A cell is an obstacle when it is neither known-free (channel 0) nor unknown-free
 cells are obstacles too. The footprint (a ``footprint_px`` square) is bounded by its circumscribed disc.
 
 Invariants: a chunk is *clear* when every swept point keeps ``required_clearance_px`` to every obstacle
-cell centre; the executed chunk is clear whenever any candidate is; the fallback (brake, then creep
-towards the most open direction) is used only when none is.
+cell centre (with ``robust_momentum``, along the path predicted with and without momentum); the
+executed chunk is clear whenever any candidate is; the fallback (brake, then creep towards the most
+open direction) is used only when none is.
 Among the candidates whose clearance reaches ``comfort_px`` (far from walls: all of them) the one that
 keeps the agent's direction of motion is executed (``safe_tie_break="motion"``), so the agent does not
 switch between the policy's modes from one chunk to the next, or the one that ends in the least explored
@@ -26,6 +27,7 @@ Shapes: B batch, N candidates, T_a executed steps, P swept points per chunk, M o
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -52,6 +54,9 @@ class SafetyDynamics:
     max_step_px: px per unit of normalised action. momentum: v = m v_prev + (1 - m) a.
     footprint_px: side of the square footprint. px_per_cell / ego_size: the ego map's geometry.
     margin_px: clearance kept beyond the footprint's circumscribed disc and the cell size.
+    robust_momentum: a chunk must also be clear when it moves without momentum (v = a), as in an env
+        whose dynamics differ from the training data's (the paper protocol has none): with momentum the
+        agent lags its commands, so a chunk that stops short of a wall with it can reach the wall without.
     """
 
     max_step_px: float
@@ -60,6 +65,7 @@ class SafetyDynamics:
     px_per_cell: float = 2.0
     ego_size: int = 128
     margin_px: float = 0.5
+    robust_momentum: bool = False
 
     def __post_init__(self) -> None:
         check.each_field(self, check.positive, "max_step_px", "footprint_px", "px_per_cell")
@@ -223,6 +229,9 @@ def select_chunk(
     obstacles = obstacle_offsets(ego_map, dyn, reach)
     points, _ = swept_points(candidates, pose, velocity, dyn)  # (B, N, P, 2)
     clear = clearance(points, pose, obstacles)  # (B, N)
+    if dyn.robust_momentum and dyn.momentum > 0:
+        direct, _ = swept_points(candidates, pose, velocity, dataclasses.replace(dyn, momentum=0.0))
+        clear = torch.minimum(clear, clearance(direct, pose, obstacles))
     capped = clear.clamp(max=comfort_px)
     tied = capped == capped.max(dim=1, keepdim=True).values  # (B, N) the best capped clearance
     if tie_break not in TIE_BREAKS:

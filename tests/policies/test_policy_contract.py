@@ -124,6 +124,7 @@ ADDED_SINCE_SAVED: dict[str, dict[str, object]] = {
         "sample_temperature": 1.0,
         "optimizer_fused": True,
         "fast_kernels": False,
+        "safe_robust_momentum": False,
     },
     "matt_bc": {"fast_kernels": False},
 }

@@ -219,3 +219,27 @@ def test_explore_tie_break_heads_for_unexplored_space_and_is_no_intervention() -
     # The motion rule on the same state keeps the velocity's direction: the rules differ here.
     chunk = select_chunk(candidates, velocity=moving_down, tie_break="motion", **kwargs)
     torch.testing.assert_close(chunk[0], candidates[0, 0])
+
+
+def test_robust_momentum_rejects_a_chunk_that_only_momentum_keeps_short_of_a_wall() -> None:
+    # A wall across the heading at u = 26.5 px (cell column 77). The chunk: 4 steps of 0.6 forward from
+    # rest. With momentum 0.5 the agent lags (3, 4.5, 5.25, 5.6 px per step: 18.4 px, 8.1 px short of
+    # the wall); without momentum it moves 6 px per step (24 px, 2.5 px short), inside the 5.04 px the
+    # footprint needs. An env without momentum (the paper protocol) would run it into the wall.
+    dyn = SafetyDynamics(max_step_px=10.0, momentum=0.5, footprint_px=5.0)
+    ego = torch.ones(1, 4, 128, 128)
+    ego[0, :2, :, 77] = 0.0
+    candidates = torch.tensor([[[[0.6, 0.0]] * 4]])  # (B=1, N=1, T_a=4, 2)
+    pose, velocity = torch.tensor([[100.0, 100.0, 0.0]]), torch.zeros(1, 2)
+    for robust, fallbacks in ((False, 0), (True, 1)):
+        counters = SafetyCounters()
+        chunk = select_chunk(
+            candidates, pose, velocity, ego, dataclasses.replace(dyn, robust_momentum=robust), 10.0, counters
+        )
+        assert counters.fallbacks == fallbacks, robust
+        assert torch.equal(chunk[0], candidates[0, 0]) is not robust
+
+
+def test_robust_momentum_field_reaches_the_dynamics(make_config: Callable[..., MattDiffConfig]) -> None:
+    assert not make_config(safe_sampling=True).safety_dynamics().robust_momentum
+    assert make_config(safe_sampling=True, safe_robust_momentum=True).safety_dynamics().robust_momentum
