@@ -60,6 +60,10 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     # observation). With DDIM (eta = 0) this is all the sampling randomness; DDPM still adds its per-step
     # noise. Lower values keep the draws near the conditional's densest modes. Beyond the paper.
     sample_temperature: float = 1.0
+    # The temperature of safe sampling's candidate draws (None = sample_temperature). One draw that is
+    # executed as it comes wants to stay near the densest mode; candidates to choose among want spread
+    # (the shipped model: 0.15 plain, 1.0 for the candidates; docs/policy.md sections 10-11).
+    safe_sample_temperature: float | None = None
 
     # The ego maps of only the latest map_obs_steps observation steps are encoded (None = all T_o, the
     # paper); older steps keep their targets and poses, their map is a learned embedding.
@@ -157,6 +161,8 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
         check.each_field(self, check.positive, "safe_n_candidates", "safe_comfort_px", "motion_scale_px")
         check.each_field(self, check.positive_int, "clearance_sectors", "clearance_range_cells")
         check.non_negative("MattDiffConfig", "sample_temperature", self.sample_temperature)
+        if self.safe_sample_temperature is not None:
+            check.non_negative("MattDiffConfig", "safe_sample_temperature", self.safe_sample_temperature)
         if self.clearance_input and not self.use_map_encoder:
             raise ValueError(
                 "MattDiffConfig.clearance_input reads the ego map, which use_map_encoder=False does not: "
@@ -229,6 +235,13 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
             eps=self.optimizer_eps,
             weight_decay=self.optimizer_weight_decay,
         )
+
+    @property
+    def candidate_temperature(self) -> float:
+        """The initial-noise scale of safe sampling's candidates."""
+        if self.safe_sample_temperature is None:
+            return self.sample_temperature
+        return self.safe_sample_temperature
 
     @property
     def motion_dim(self) -> int:

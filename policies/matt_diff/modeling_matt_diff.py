@@ -179,17 +179,20 @@ class MattDiffModel(DiffusionModel):
         ego_map: Tensor | None = None,
         noise: Tensor | None = None,
         n_samples: int = 1,
+        temperature: float | None = None,
     ) -> Tensor:
         """cond (B, T_o, D), poses (B, T_o, 3), ego_map (B, 4, S, S) of the current frame (needed with
         ``clearance_input``) -> world-frame action trajectories (B, S, horizon, 2) (normalised),
         S = ``n_samples`` independent draws in one batched denoising pass; ``noise`` (B * S, horizon, 2)
-        fixes the draws (used as given); otherwise it is standard normal times ``sample_temperature``."""
+        fixes the draws (used as given); otherwise it is standard normal times ``temperature``
+        (None = ``sample_temperature``)."""
         b = cond.shape[0]
         global_cond = self.global_conditioning(cond, poses, ego_map)  # (B, G)
         global_cond = repeat(global_cond, "b g -> (b s) g", s=n_samples)
-        if noise is None and self.config.sample_temperature != 1.0:
+        scale = self.config.sample_temperature if temperature is None else temperature
+        if noise is None and scale != 1.0:  # at 1 LeRobot's sampler draws the noise itself
             shape = (b * n_samples, self.config.horizon, self.config.action_feature.shape[0])
-            noise = self.config.sample_temperature * torch.randn(shape, dtype=cond.dtype, device=cond.device)
+            noise = scale * torch.randn(shape, dtype=cond.dtype, device=cond.device)
         sample = self.conditional_sample(b * n_samples, global_cond=global_cond, noise=noise)
         heading = repeat(poses[:, -1, 2], "b -> (b s)", s=n_samples)
         if self.config.egocentric_actions:
@@ -304,7 +307,9 @@ class MattDiffPolicy(DiffusionPolicy):
         cfg = self.config
         dyn = cfg.safety_dynamics()
         n = cfg.safe_n_candidates
-        trajectories = self.diffusion.sample_trajectories(window, poses, ego_map, noise=noise, n_samples=n)
+        trajectories = self.diffusion.sample_trajectories(
+            window, poses, ego_map, noise=noise, n_samples=n, temperature=cfg.candidate_temperature
+        )
         candidates = self.diffusion.executed_slice(trajectories)  # (B, N, T_a, 2)
         # The agent's own velocity from the observed poses (zero at an episode start, T_o = 1).
         velocity = (

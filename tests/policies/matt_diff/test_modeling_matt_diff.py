@@ -302,6 +302,30 @@ def test_sample_temperature_scales_the_initial_noise(
         make_config(sample_temperature=-0.1)
 
 
+def test_safe_candidates_have_their_own_temperature(
+    make_config: Callable[..., MattDiffConfig], make_frame: Frame
+) -> None:
+    frame = make_frame(batch=2)
+    frame[OBS_EGO_MAP] = torch.ones_like(frame[OBS_EGO_MAP])  # all free: no fallback, the draws decide
+
+    def first_action(seed: int, **fields: object) -> torch.Tensor:
+        policy = build(make_config(safe_sampling=True, noise_scheduler_type="DDIM", **fields), seed=4)
+        torch.manual_seed(seed)
+        return policy.select_action(frame)
+
+    # Candidates at temperature 1 whatever the plain temperature: the same draws as a T = 1 policy.
+    torch.testing.assert_close(
+        first_action(7, sample_temperature=0.15, safe_sample_temperature=1.0), first_action(7)
+    )
+    # Unset, the candidates follow sample_temperature: at 0 (DDIM) every draw is the same chunk.
+    cold = {"sample_temperature": 0.0}
+    torch.testing.assert_close(first_action(1, **cold), first_action(2, **cold))
+    spread = {"sample_temperature": 0.0, "safe_sample_temperature": 1.0}
+    assert not torch.allclose(first_action(1, **spread), first_action(2, **spread))
+    with pytest.raises(ValueError, match="safe_sample_temperature"):
+        make_config(safe_sample_temperature=-1.0)
+
+
 def test_bad_batch_names_key_and_shape(
     make_config: Callable[..., MattDiffConfig], make_frame: Frame, make_window: Callable
 ) -> None:
