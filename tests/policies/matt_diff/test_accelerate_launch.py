@@ -10,10 +10,12 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import uuid
 from pathlib import Path
 
 import pytest
@@ -49,32 +51,53 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _launch(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float) -> tuple[int, str]:
-    """Run the launch in its own process group on a fresh rendezvous port; on a timeout kill the whole
-    group (torchrun and both workers), print what it wrote, and try once more.
+def _kill_tagged(token: str) -> None:
+    """SIGKILL every process whose environment carries ``MATT_LAUNCH_TOKEN=token``: torch's elastic
+    agent starts each worker in a session of its own, out of reach of the launcher's process group."""
+    tag = f"MATT_LAUNCH_TOKEN={token}".encode()
+    for entry in Path("/proc").glob("[0-9]*"):
+        try:
+            if tag in (entry / "environ").read_bytes().split(b"\0"):
+                os.kill(int(entry.name), signal.SIGKILL)
+        except (OSError, ProcessLookupError):
+            continue  # gone meanwhile, or not ours to read
+
+
+def _launch(
+    cmd: list[str], cwd: Path, env: dict[str, str], timeout: float, output_dir: Path
+) -> tuple[int, str]:
+    """Run the launch in its own process group on a fresh rendezvous port; on a timeout kill the
+    launcher and its workers, print what it wrote, and try once more from an empty ``output_dir``.
 
     The two-process gloo launch has hung once in 20 CI runs on a loaded 2-core box while it passes in
     20 s alone: a retry with the first try's output printed keeps such a stall visible without failing
-    the suite, while a real failure (a non-zero exit) still fails at once.
+    the suite, while a real failure (a non-zero exit) still fails at once. The output goes to a file,
+    not a pipe: a pipe held open by a stalled worker would block the wait itself.
     """
     for attempt in (1, 2):
+        shutil.rmtree(output_dir, ignore_errors=True)  # lerobot-train refuses an existing output_dir
+        token = uuid.uuid4().hex
+        log_path = cwd / f"launch_{attempt}.log"
         port = ["--main_process_port", str(_free_port())]
-        proc = subprocess.Popen(
-            [cmd[0], cmd[1], *port, *cmd[2:]],
-            cwd=cwd,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            start_new_session=True,
-        )
-        try:
-            out, _ = proc.communicate(timeout=timeout)
-            return proc.returncode, out
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            out, _ = proc.communicate()
-            print(f"accelerate launch attempt {attempt} timed out after {timeout} s; output:\n{out[-6000:]}")
+        with log_path.open("w") as log:
+            proc = subprocess.Popen(
+                [cmd[0], cmd[1], *port, *cmd[2:]],
+                cwd=cwd,
+                env={**env, "MATT_LAUNCH_TOKEN": token},
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                text=True,
+                start_new_session=True,
+            )
+            try:
+                proc.wait(timeout=timeout)
+                return proc.returncode, log_path.read_text()
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                _kill_tagged(token)
+                proc.wait()
+        out = log_path.read_text()
+        print(f"accelerate launch attempt {attempt} timed out after {timeout} s; output:\n{out[-6000:]}")
     raise AssertionError(f"accelerate launch timed out twice ({timeout} s each); see the captured output")
 
 
@@ -116,7 +139,7 @@ def test_accelerate_two_cpu_processes_train_save_once_and_load(tmp_path: Path) -
         *tiny_cli_flags("matt_diff"),
         f"--output_dir={out}",
     ]
-    returncode, log = _launch(cmd, tmp_path, env, timeout=300)
+    returncode, log = _launch(cmd, tmp_path, env, timeout=300, output_dir=out)
     assert returncode == 0, log[-6000:]
 
     # The two processes' lines may interleave without a newline between them.
