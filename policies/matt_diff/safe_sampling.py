@@ -27,9 +27,8 @@ Shapes: B batch, N candidates, T_a executed steps, P swept points per chunk, M o
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 from einops import rearrange
@@ -230,7 +229,7 @@ def select_chunk(
     points, _ = swept_points(candidates, pose, velocity, dyn)  # (B, N, P, 2)
     clear = clearance(points, pose, obstacles)  # (B, N)
     if dyn.robust_momentum and dyn.momentum > 0:
-        direct, _ = swept_points(candidates, pose, velocity, dataclasses.replace(dyn, momentum=0.0))
+        direct, _ = swept_points(candidates, pose, velocity, replace(dyn, momentum=0.0))
         clear = torch.minimum(clear, clearance(direct, pose, obstacles))
     capped = clear.clamp(max=comfort_px)
     tied = capped == capped.max(dim=1, keepdim=True).values  # (B, N) the best capped clearance
