@@ -108,6 +108,11 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     # one config stays clear in an env whose dynamics lack the training data's momentum (the paper
     # protocol). Off by default so that configs saved before the field load unchanged.
     safe_robust_momentum: bool = False
+    # Predict a chunk's motion with the momentum identified online from the observed poses and the
+    # executed commands (momentum_estimate.py; safe_momentum is then the prior), so that one config
+    # matches the dynamics of the env it runs in (the paper protocol has none, the training data 0.5).
+    # Off by default so that configs saved before the field load unchanged; on in the presets.
+    safe_identify_momentum: bool = False
     safe_max_step_px: float | None = None
     safe_momentum: float | None = None
     safe_footprint_px: float | None = None

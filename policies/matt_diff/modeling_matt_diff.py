@@ -53,6 +53,7 @@ from lerobot_matt.policies.matt_diff.features import (
     OBS_TARGETS,
     check_observation_batch,
 )
+from lerobot_matt.policies.matt_diff.momentum_estimate import MomentumEstimate
 from lerobot_matt.policies.matt_diff.safe_sampling import SafetyCounters, select_chunk
 
 # Queue keys of the cached per-frame embeddings z_map / z_target (internal; never dataset or env keys).
@@ -227,7 +228,8 @@ class MattDiffModel(DiffusionModel):
 
 
 class MattDiffPolicy(DiffusionPolicy):
-    """Thin stateful wrapper (observation-embedding and action queues) around ``MattDiffModel``."""
+    """Thin stateful wrapper (observation-embedding and action queues, and the momentum estimate of
+    ``safe_identify_momentum``) around ``MattDiffModel``."""
 
     config_class = MattDiffConfig
     name = "matt_diff"
@@ -250,18 +252,22 @@ class MattDiffPolicy(DiffusionPolicy):
         # Per-policy counts of safe-sampling interventions since construction (never reset by reset()).
         self.safety_counters = SafetyCounters()
         self._queues: dict[str, deque] = {}
+        self._momentum: MomentumEstimate | None = None
         # Same attribute name as the parent: state-dict prefix and get_optim_params keep working.
         self.diffusion: MattDiffModel = MattDiffModel(config)
         self.reset()
 
     def reset(self) -> None:
-        """Clear the embedding and action queues; call on env.reset()."""
+        """Clear the embedding and action queues and the momentum estimate; call on env.reset()."""
         self._queues = {
             OBS_MATT_MAP: deque(maxlen=self.config.n_obs_steps),
             OBS_MATT_TARGET: deque(maxlen=self.config.n_obs_steps),
             OBS_STATE: deque(maxlen=self.config.n_obs_steps),
             ACTION: deque(maxlen=self.config.n_action_steps),
         }
+        if self.config.safe_sampling and self.config.safe_identify_momentum:
+            dyn = self.config.safety_dynamics()
+            self._momentum = MomentumEstimate(prior=dyn.momentum, max_step_px=dyn.max_step_px)
 
     def _as_window(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         """Adds the T_o axis to single frames (B, ...) by repeating them, as at an episode start."""
@@ -284,6 +290,8 @@ class MattDiffPolicy(DiffusionPolicy):
     def select_action(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
         """One action (B, 2) (normalised) from the current frame (B, ...); a new chunk every T_a calls."""
         self.diffusion.check_batch(batch, with_time=False)
+        if self._momentum is not None:
+            self._momentum.observe(batch[OBS_STATE][:, :2])
         z_map, z_target = self.diffusion.encode_frame_parts(batch)  # each frame encoded exactly once
         frame = {OBS_MATT_TARGET: z_target, OBS_STATE: batch[OBS_STATE]}
         if z_map is not None:
@@ -300,7 +308,10 @@ class MattDiffPolicy(DiffusionPolicy):
             else:
                 actions = self.diffusion.generate_actions_from_embeddings(window, poses, ego_map, noise=noise)
             self._queues[ACTION].extend(actions.transpose(0, 1))
-        return self._queues[ACTION].popleft()
+        action = self._queues[ACTION].popleft()
+        if self._momentum is not None:
+            self._momentum.executed(action)
+        return action
 
     def _safe_chunk(self, window: Tensor, poses: Tensor, ego_map: Tensor, noise: Tensor | None) -> Tensor:
         """The executed chunk (B, T_a, 2) chosen among ``safe_n_candidates`` draws (one batched pass)."""
@@ -315,6 +326,7 @@ class MattDiffPolicy(DiffusionPolicy):
         velocity = (
             poses[:, -1, :2] - poses[:, -2, :2] if poses.shape[1] > 1 else torch.zeros_like(poses[:, -1, :2])
         )
+        momentum = self._momentum.momentum() if self._momentum is not None else None  # (B,)
         return select_chunk(
             candidates,
             poses[:, -1],
@@ -324,6 +336,7 @@ class MattDiffPolicy(DiffusionPolicy):
             cfg.safe_comfort_px,
             self.safety_counters,
             cfg.safe_tie_break,
+            momentum,
         )
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, None]:

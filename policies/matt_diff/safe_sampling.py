@@ -11,6 +11,9 @@ centred on the agent and rotated so the heading points along +column; cell (r, c
 agent-frame offsets u = c p + (p - 1) / 2 - S p / 2 (along the heading), v = r p + (p - 1) / 2 - S p / 2.
 A cell is an obstacle when it is neither known-free (channel 0) nor unknown-free (channel 1); off-map
 cells are obstacles too. The footprint (a ``footprint_px`` square) is bounded by its circumscribed disc.
+A chunk's motion is predicted with the training data's momentum (``SafetyDynamics.momentum``) or, with
+``safe_identify_momentum``, per sample with the momentum identified online from the observed poses
+(``momentum_estimate.MomentumEstimate``).
 
 Invariants: a chunk is *clear* when every swept point keeps ``required_clearance_px`` to every obstacle
 cell centre (with ``robust_momentum``, along the path predicted with and without momentum); the
@@ -101,21 +104,23 @@ def obstacle_offsets(ego_map: Tensor, dyn: SafetyDynamics, reach_px: float) -> l
 
 
 def swept_points(
-    actions: Tensor, pose: Tensor, velocity: Tensor, dyn: SafetyDynamics
+    actions: Tensor, pose: Tensor, velocity: Tensor, dyn: SafetyDynamics, momentum: Tensor | None = None
 ) -> tuple[Tensor, Tensor]:
     """Predicted motion of each candidate chunk.
 
-    actions (B, N, T_a, 2) normalised world-frame commands, pose (B, 3), velocity (B, 2) px per step ->
+    actions (B, N, T_a, 2) normalised world-frame commands, pose (B, 3), velocity (B, 2) px per step,
+    momentum (B,) per-sample momentum (None = ``dyn.momentum``) ->
     (points (B, N, T_a * POINTS_PER_STEP, 2) world px along the swept path, end velocity (B, N, 2)).
     """
     b, n, t_a, _ = actions.shape
+    m: float | Tensor = dyn.momentum if momentum is None else momentum[:, None, None]  # (B, 1, 1)
     cmd = actions.clamp(-1.0, 1.0) * dyn.max_step_px  # the env clips each axis
     pos = pose[:, None, :2].expand(b, n, 2)
     vel = velocity[:, None, :].expand(b, n, 2)
     frac = torch.arange(1, POINTS_PER_STEP + 1, dtype=actions.dtype, device=actions.device) / POINTS_PER_STEP
     points = []
     for k in range(t_a):
-        vel = dyn.momentum * vel + (1.0 - dyn.momentum) * cmd[:, :, k]
+        vel = m * vel + (1.0 - m) * cmd[:, :, k]
         points.append(pos[:, :, None, :] + frac[None, None, :, None] * vel[:, :, None, :])
         pos = pos + vel
     return torch.cat(points, dim=2), vel
@@ -136,12 +141,18 @@ def clearance(points: Tensor, pose: Tensor, obstacles: list[Tensor]) -> Tensor:
 
 
 def fallback_chunk(
-    pose: Tensor, velocity: Tensor, obstacles: list[Tensor], dyn: SafetyDynamics, t_a: int
+    pose: Tensor,
+    velocity: Tensor,
+    obstacles: list[Tensor],
+    dyn: SafetyDynamics,
+    t_a: int,
+    momentum: Tensor | None = None,
 ) -> Tensor:
     """Stop-and-turn (B, T_a, 2) normalised world-frame commands: cancel the momentum, then creep
-    towards the most open of ``N_DIRECTIONS`` directions (a creep turns the heading towards it)."""
+    towards the most open of ``N_DIRECTIONS`` directions (a creep turns the heading towards it).
+    momentum (B,): per-sample momentum (None = ``dyn.momentum``)."""
     b = pose.shape[0]
-    m = dyn.momentum
+    m: float | Tensor = dyn.momentum if momentum is None else momentum[:, None]  # (B, 1)
     brake = (-m / (1.0 - m) * velocity / dyn.max_step_px).clamp(-1.0, 1.0)  # (B, 2) -> v = 0
     angles = torch.arange(N_DIRECTIONS, dtype=pose.dtype, device=pose.device) * (2 * math.pi / N_DIRECTIONS)
     unit = torch.stack([torch.cos(angles), torch.sin(angles)], dim=-1)  # (D, 2) agent frame
@@ -210,9 +221,11 @@ def select_chunk(
     comfort_px: float,
     counters: SafetyCounters | None = None,
     tie_break: str = "motion",
+    momentum: Tensor | None = None,
 ) -> Tensor:
     """candidates (B, N, T_a, 2) normalised world-frame chunks (draw order = the policy's own) ->
-    the executed chunk (B, T_a, 2).
+    the executed chunk (B, T_a, 2). momentum (B,): the momentum the motion is predicted with, per sample
+    (None = ``dyn.momentum``; ``MomentumEstimate`` identifies it online).
 
     Clearance is capped at ``comfort_px``: all candidates at least that far from every obstacle tie.
     ``tie_break="draw"``: a tie goes to the earliest draw, so far from walls the policy's own sample is
@@ -226,9 +239,9 @@ def select_chunk(
     b, _, t_a, _ = candidates.shape
     reach = t_a * dyn.max_step_px * math.sqrt(2.0) + comfort_px + dyn.px_per_cell
     obstacles = obstacle_offsets(ego_map, dyn, reach)
-    points, _ = swept_points(candidates, pose, velocity, dyn)  # (B, N, P, 2)
+    points, _ = swept_points(candidates, pose, velocity, dyn, momentum)  # (B, N, P, 2)
     clear = clearance(points, pose, obstacles)  # (B, N)
-    if dyn.robust_momentum and dyn.momentum > 0:
+    if dyn.robust_momentum and (momentum is not None or dyn.momentum > 0):
         direct, _ = swept_points(candidates, pose, velocity, replace(dyn, momentum=0.0))
         clear = torch.minimum(clear, clearance(direct, pose, obstacles))
     capped = clear.clamp(max=comfort_px)
@@ -249,7 +262,9 @@ def select_chunk(
     chosen = candidates[torch.arange(b), best]  # (B, T_a, 2)
     ok = clear[torch.arange(b), best] >= dyn.required_clearance_px
     if not bool(ok.all()):
-        chosen = torch.where(ok[:, None, None], chosen, fallback_chunk(pose, velocity, obstacles, dyn, t_a))
+        chosen = torch.where(
+            ok[:, None, None], chosen, fallback_chunk(pose, velocity, obstacles, dyn, t_a, momentum)
+        )
     if counters is not None:
         counters.chunks += b
         counters.fallbacks += int((~ok).sum())

@@ -125,6 +125,7 @@ ADDED_SINCE_SAVED: dict[str, dict[str, object]] = {
         "optimizer_fused": True,
         "fast_kernels": False,
         "safe_robust_momentum": False,
+        "safe_identify_momentum": False,
         "safe_sample_temperature": None,
     },
     "matt_bc": {"fast_kernels": False},

@@ -128,7 +128,7 @@ def test_presets_build_valid_configs(name: str) -> None:
 
 
 # Fields whose default stays off so that configs saved before them load unchanged; the preset turns them on.
-OFF_FOR_SAVED_CONFIGS = {"clearance_input": True, "fast_kernels": True}
+OFF_FOR_SAVED_CONFIGS = {"clearance_input": True, "fast_kernels": True, "safe_identify_momentum": True}
 # Inference settings the preset sets for the models it trains (chosen for the shipped model on held-out
 # plans, docs/policy.md sections 10-11); the config defaults keep LeRobot's sampler.
 PRESET_SAMPLING = {"sample_temperature": (1.0, 0.15), "safe_sample_temperature": (None, 1.0)}
