@@ -20,6 +20,7 @@ from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.fused_adam import FusedAdamConfig
 from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
+from lerobot_matt.policies.matt_diff.expert_conditioning import resolve_expert
 from lerobot_matt.policies.matt_diff.features import OBSERVATION_KEYS
 from lerobot_matt.policies.matt_diff.safe_sampling import TIE_BREAKS, SafetyDynamics
 
@@ -118,6 +119,18 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     safe_footprint_px: float | None = None
     safe_px_per_cell: float | None = None
 
+    # Expert conditioning (expert_conditioning.py; beyond the paper, whose policy picks the experts' modes
+    # by itself): an embedding of the expert that drove each training episode (the dataset's tasks, read
+    # into expert_names when the policy is built for training) joins the U-Net conditioning, replaced by
+    # a null embedding with probability expert_dropout so that the model also samples unconditioned.
+    # At inference: inference_expert (a name or a unique prefix, e.g. "frontier"), else the observation's
+    # task if it names an expert, else the null embedding. Off by default.
+    expert_conditioning: bool = False
+    expert_names: tuple[str, ...] = ()
+    expert_dropout: float = 0.2
+    expert_embed_dim: int = 16
+    inference_expert: str | None = None
+
     # Actions are already fractions of max_step in [-1, 1] (the env's action space), so they are not
     # normalised: per-axis min-max stats would shift and scale x and y differently, and the agent-frame
     # rotation of egocentric_actions is only exact on the unshifted, isotropic values.
@@ -174,6 +187,13 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
                 "set clearance_input=False (--policy.clearance_input=false) for the no-map model"
             )
         check.one_of("MattDiffConfig", "safe_tie_break", self.safe_tie_break, TIE_BREAKS)
+        check.each_field(self, check.positive_int, "expert_embed_dim")
+        check.in_range("MattDiffConfig", "expert_dropout", self.expert_dropout, 0.0, 1.0, high_open=True)
+        self.expert_names = tuple(self.expert_names)
+        if len(set(self.expert_names)) != len(self.expert_names):
+            raise ValueError(f"MattDiffConfig.expert_names={list(self.expert_names)} must be distinct")
+        if self.expert_conditioning and self.expert_names and self.inference_expert is not None:
+            resolve_expert(self.inference_expert, self.expert_names)  # names the field and the choices
         if self.safe_dynamics_known:
             self.safety_dynamics()  # validates the values, naming the field
         if self.egocentric_actions and self.clip_sample and self.clip_sample_range < 2**0.5:
@@ -259,6 +279,19 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
         return self.clearance_sectors if self.clearance_input else 0
 
     @property
+    def expert_dim(self) -> int:
+        """Width of the expert-conditioning embedding (0 when off)."""
+        return self.expert_embed_dim if self.expert_conditioning else 0
+
+    @property
     def global_cond_dim(self) -> int:
-        """Width of the U-Net's global conditioning: T_o * cond_dim + motion_dim + clearance_dim."""
-        return self.n_obs_steps * self.cond_dim + self.motion_dim + self.clearance_dim
+        """Width of the U-Net's global conditioning: T_o * cond_dim + motion_dim + clearance_dim +
+        expert_dim."""
+        return self.n_obs_steps * self.cond_dim + self.motion_dim + self.clearance_dim + self.expert_dim
+
+    def set_expert_names_from_tasks(self, tasks: list[str]) -> None:
+        """Fill ``expert_names`` from a dataset's tasks (in the dataset's order)."""
+        if not self.expert_names:
+            self.expert_names = tuple(tasks)
+        if self.inference_expert is not None:
+            resolve_expert(self.inference_expert, self.expert_names)

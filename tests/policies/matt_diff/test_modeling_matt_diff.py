@@ -170,9 +170,10 @@ def test_each_frame_is_encoded_once(make_config: Callable[..., MattDiffConfig], 
         poses: torch.Tensor,
         ego_map: torch.Tensor | None = None,
         noise: torch.Tensor | None = None,
+        expert: torch.Tensor | None = None,
     ) -> torch.Tensor:
         chunks.append(cond.shape[1])
-        return unet_forward(cond, poses, ego_map, noise=noise)
+        return unet_forward(cond, poses, ego_map, noise=noise, expert=expert)
 
     policy.diffusion.generate_actions_from_embeddings = counting  # type: ignore[method-assign]
     for step in range(10):
