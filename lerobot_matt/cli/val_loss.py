@@ -62,11 +62,13 @@ def validation_loss(pretrained: Path, root: Path, windows: int, batch_size: int,
         with torch.no_grad():
             for start in range(0, len(idx), batch_size):
                 items = [dataset[i] for i in idx[start : start + batch_size]]
-                batch = {
+                batch: dict = {
                     k: torch.stack([it[k] for it in items])
                     for k in items[0]
                     if isinstance(items[0][k], torch.Tensor)
                 }
+                if "task" in items[0]:  # as in training: a policy may read the episode's task
+                    batch["task"] = [it["task"] for it in items]
                 batch = pre(batch)
                 loss, _ = policy.forward(batch)
                 total += float(loss) * len(items)
