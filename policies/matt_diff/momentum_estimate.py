@@ -19,7 +19,7 @@ Shapes: B batch.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import torch
 from torch import Tensor
@@ -45,7 +45,7 @@ class MomentumEstimate:
     pose: Tensor | None = None  # (B, 2) the pose of the last call
     displacement: Tensor | None = None  # (B, 2) v_{t-1}
     trusted: Tensor | None = None  # (B,) v_{t-1} equals the env's velocity
-    command: Tensor | None = field(default=None)  # (B, 2) px, the command executed since the last call
+    command: Tensor | None = None  # (B, 2) px, the command executed since the last call
 
     def observe(self, pose: Tensor) -> None:
         """pose (B, 2) world px of the current frame: adds the step from the last call's pose."""
