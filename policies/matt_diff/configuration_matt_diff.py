@@ -192,8 +192,8 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
         self.expert_names = tuple(self.expert_names)
         if len(set(self.expert_names)) != len(self.expert_names):
             raise ValueError(f"MattDiffConfig.expert_names={list(self.expert_names)} must be distinct")
-        if self.expert_conditioning and self.expert_names and self.inference_expert is not None:
-            resolve_expert(self.inference_expert, self.expert_names)  # names the field and the choices
+        if self.expert_conditioning:
+            self._check_inference_expert()
         if self.safe_dynamics_known:
             self.safety_dynamics()  # validates the values, naming the field
         if self.egocentric_actions and self.clip_sample and self.clip_sample_range < 2**0.5:
@@ -293,5 +293,9 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
         """Fill ``expert_names`` from a dataset's tasks (in the dataset's order)."""
         if not self.expert_names:
             self.expert_names = tuple(tasks)
-        if self.inference_expert is not None:
+        self._check_inference_expert()
+
+    def _check_inference_expert(self) -> None:
+        """``inference_expert`` names one of ``expert_names`` (once they are known); the error names both."""
+        if self.expert_names and self.inference_expert is not None:
             resolve_expert(self.inference_expert, self.expert_names)

@@ -63,13 +63,14 @@ def expert_index(
     (torch's global generator, as every other dropout). At inference ``fixed`` wins, then a known task,
     then the null index."""
     null = len(names)
+    position = {name: i for i, name in enumerate(names)}
     if training:
         if tasks is None or len(tasks) != batch_size:
             raise ValueError(f"expert_conditioning: a training batch needs {batch_size} 'task' strings")
-        unknown = sorted({t for t in tasks if t not in names})
+        unknown = sorted({t for t in tasks if t not in position})
         if unknown:
             raise ValueError(f"expert_conditioning: tasks {unknown} are not among expert_names {list(names)}")
-        index = torch.tensor([list(names).index(t) for t in tasks], device=device)
+        index = torch.tensor([position[t] for t in tasks], device=device)
         drop = torch.rand(batch_size, device=device) < dropout
         return torch.where(drop, torch.full_like(index, null), index)
     if fixed is not None:
@@ -78,4 +79,4 @@ def expert_index(
         return torch.full((batch_size,), null, device=device)
     if len(tasks) != batch_size:
         raise ValueError(f"expert_conditioning: {len(tasks)} 'task' strings for a batch of {batch_size}")
-    return torch.tensor([list(names).index(t) if t in names else null for t in tasks], device=device)
+    return torch.tensor([position.get(t, null) for t in tasks], device=device)
