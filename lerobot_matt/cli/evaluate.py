@@ -55,6 +55,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ("--plot-episode", "plot_episode", "episode index drawn in the figures", {"type": int}),
         ("--snapshots", "n_snapshots", "trajectory snapshots per method", {"type": int}),
         ("--device", "device", "torch device of the learned policies", {}),
+        (
+            "--sampling-seed",
+            "sampling_seed",
+            "the methods' own randomness on the same episodes",
+            {"type": int},
+        ),
     )
     for flag, name, text, kwargs in options:
         add_field_option(parser, flag, EvaluateConfig, f"{text} (default %(default)s)", field=name, **kwargs)
@@ -98,6 +104,7 @@ def build_config(args: argparse.Namespace) -> EvaluateConfig:
         n_snapshots=args.snapshots,
         device=args.device,
         progress=not args.no_progress,
+        sampling_seed=args.sampling_seed,
     )
 
 

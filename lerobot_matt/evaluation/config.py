@@ -63,6 +63,9 @@ class EvaluateConfig:
         n_snapshots: trajectory snapshots per method in the trajectory figure.
         device: torch device of the learned policies.
         progress: show a progress bar.
+        sampling_seed: the methods' own randomness (diffusion noise, the experts' planners); the env's
+            episodes stay those of ``seeds``. 0 is the documented runs' seeding; another value draws new
+            samples on the same episodes, which measures the spread a result owes to sampling.
     """
 
     map_spec: str
@@ -76,6 +79,7 @@ class EvaluateConfig:
     n_snapshots: int = 4
     device: str = "cpu"
     progress: bool = True
+    sampling_seed: int = 0
 
     def __post_init__(self) -> None:
         try:
@@ -98,6 +102,7 @@ class EvaluateConfig:
         try:
             check.one_of("EvaluateConfig", "protocol", self.protocol, PROTOCOLS)
             check.each_field(self, check.positive_int, "max_steps", "workers", "n_snapshots")
+            check.int_at_least("EvaluateConfig", "sampling_seed", self.sampling_seed, 0, at_most=2**31 - 1)
         except ValueError as exc:
             raise EvaluationInputError(str(exc)) from None
         if not 0 <= self.plot_episode < len(self.seeds):

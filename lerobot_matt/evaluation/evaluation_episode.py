@@ -83,6 +83,12 @@ def apply_prior_only(record: EvaluationRecord, base: Any) -> EvaluationRecord:
     return record
 
 
+def method_seed(seed: int, sampling_seed: int) -> int:
+    """The seed a method is reset with: the episode seed itself for ``sampling_seed`` 0 (the documented
+    runs), a disjoint 64-bit value for every other sampling seed (episode seeds stay below 2**32)."""
+    return seed + (sampling_seed << 32)
+
+
 def run_evaluation_episode(
     env: gym.Env,
     method: Method,
@@ -93,16 +99,18 @@ def run_evaluation_episode(
     max_steps: int,
     snapshot_steps: Collection[int] = (),
     prior_only: bool = False,
+    sampling_seed: int = 0,
 ) -> EvaluationRecord:
     """One episode: ``env.reset(seed=seed)``, then ``max_steps`` steps or until the env ends it.
 
     The spawn state is recorded as timestep 0 (the reference records it too), so a full episode has
     ``max_steps + 1`` rows. ``snapshot_steps`` are the timesteps copied in full for the figures; the last
     recorded timestep is snapshotted as well when it is earlier than the largest requested one.
+    The method is reset with ``method_seed(seed, sampling_seed)``.
     """
     start = time.perf_counter()
     obs, info = env.reset(seed=seed)
-    method.reset(seed)
+    method.reset(method_seed(seed, sampling_seed))
     base: Any = env.unwrapped  # a TrackingEnv (world_state, occupancy, params)
     builder = EvaluationRecordBuilder()
     wanted = set(int(s) for s in snapshot_steps)

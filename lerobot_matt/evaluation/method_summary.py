@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from lerobot_matt.envs.world import metrics as M
 from lerobot_matt.evaluation.episode_metrics import BEHAVIOUR_METRICS, EpisodeResult
-from lerobot_matt.evaluation.stats import EpisodeStat, episode_stat
+from lerobot_matt.evaluation.stats import EpisodeStat, PooledInterval, episode_stat, pooled_interval
 
 PAPER_METRICS: tuple[str, ...] = ("rmse", "nll", "entropy")
 
@@ -19,6 +19,8 @@ class MethodSummary:
     Attributes:
         reference_table: the paper's Table aggregation (per-target time averages pooled over all targets
             of all episodes; mean ± population std; ``n`` = number of targets).
+        reference_table_ci: the 95 % interval of each Table mean, episodes as the independent draws
+            (``stats.pooled_interval``).
         paper: the paper's formulas, episode time averages; mean ± sample std over episodes, 95 % CI.
         reference_episode: the released eval scripts' per-episode average; same statistics.
         behaviour: ``BEHAVIOUR_METRICS`` over episodes; same statistics.
@@ -30,6 +32,7 @@ class MethodSummary:
     n_targets: int
     seeds: tuple[int, ...]
     reference_table: dict[str, M.Summary]
+    reference_table_ci: dict[str, PooledInterval]
     paper: dict[str, EpisodeStat]
     reference_episode: dict[str, EpisodeStat]
     behaviour: dict[str, EpisodeStat]
@@ -51,6 +54,9 @@ def summarize_method(method: str, results: Sequence[EpisodeResult]) -> MethodSum
         n_targets=sum(r.n_targets for r in ordered),
         seeds=tuple(r.seed for r in ordered),
         reference_table=M.pool_targets([r.reference_targets for r in ordered]),
+        reference_table_ci={
+            k: pooled_interval([getattr(r.reference_targets, k) for r in ordered]) for k in PAPER_METRICS
+        },
         paper={k: episode_stat([r.paper[k] for r in ordered]) for k in PAPER_METRICS},
         reference_episode={k: episode_stat([r.reference_episode[k] for r in ordered]) for k in PAPER_METRICS},
         behaviour={k: episode_stat([r.behaviour[k] for r in ordered]) for k in BEHAVIOUR_METRICS},

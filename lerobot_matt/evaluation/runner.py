@@ -103,6 +103,7 @@ class _Worker:
             max_steps=self.cfg.max_steps,
             snapshot_steps=task.snapshot_steps,
             prior_only=kind.prior_only,
+            sampling_seed=self.cfg.sampling_seed,
         )
         base: Any = self.env.unwrapped
         sigma_bar = float(base.params.kalman.sigma_bar_px)
@@ -194,6 +195,7 @@ def evaluate(cfg: EvaluateConfig) -> EvaluationOutput:
         "seeds_text": seeds_text(cfg.seeds),
         "n_episodes": len(cfg.seeds),
         "max_steps": cfg.max_steps,
+        "sampling_seed": cfg.sampling_seed,
         "methods": [
             {"kind": s.kind, "checkpoint": str(s.checkpoint) if s.checkpoint else None} for s in cfg.methods
         ],

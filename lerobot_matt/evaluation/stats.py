@@ -72,3 +72,41 @@ def episode_stat(values: Sequence[float] | np.ndarray, confidence: float = 0.95)
     std = float(arr.std(ddof=1))
     half = t_quantile(0.5 + confidence / 2.0, n - 1) * std / math.sqrt(n)
     return EpisodeStat(mean, std, mean - half, mean + half, n)
+
+
+@dataclass(frozen=True)
+class PooledInterval:
+    """The 95 % interval of a mean pooled over the items (targets) of ``n_groups`` groups (episodes)."""
+
+    ci_low: float
+    ci_high: float
+    n_groups: int
+
+
+def pooled_interval(
+    groups: Sequence[Sequence[float] | np.ndarray], confidence: float = 0.95
+) -> PooledInterval:
+    """Interval of ``mean(concatenate(groups))`` with the groups, not the items, as independent draws.
+
+    The targets of one episode share its spawn, map region and trajectory, so they are not independent:
+    a per-target interval would be far too narrow. The pooled mean is the ratio sum(S_g) / sum(n_g) of
+    the groups' sums and counts; its variance is the cluster-robust (linearised) ratio variance
+    G / (G - 1) * sum((S_g - R n_g)^2) / (sum n_g)^2, with a Student-t quantile on G - 1 degrees of
+    freedom. Non-finite items are left out; a group without items counts as a group of size 0.
+    """
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    sums, counts = [], []
+    for group in groups:
+        arr = np.asarray(group, dtype=np.float64).ravel()
+        arr = arr[np.isfinite(arr)]
+        sums.append(float(arr.sum()))
+        counts.append(arr.size)
+    s, c = np.asarray(sums), np.asarray(counts, dtype=np.float64)
+    g = int(s.size)
+    if g < 2 or c.sum() == 0:
+        return PooledInterval(math.nan, math.nan, g)
+    ratio = float(s.sum() / c.sum())
+    var = g / (g - 1) * float(np.sum((s - ratio * c) ** 2)) / float(c.sum()) ** 2
+    half = t_quantile(0.5 + confidence / 2.0, g - 1) * math.sqrt(var)
+    return PooledInterval(ratio - half, ratio + half, g)

@@ -13,7 +13,7 @@ from typing import Any
 from lerobot_matt.envs.world import metrics as M
 from lerobot_matt.evaluation.episode_metrics import BEHAVIOUR_METRICS, EpisodeResult
 from lerobot_matt.evaluation.method_summary import PAPER_METRICS, MethodSummary
-from lerobot_matt.evaluation.stats import EpisodeStat
+from lerobot_matt.evaluation.stats import EpisodeStat, PooledInterval
 
 
 def _num(x: float, digits: int = 3) -> str:
@@ -35,6 +35,12 @@ def _stat_cell(s: EpisodeStat, digits: int = 3, n_total: int | None = None) -> s
     return cell
 
 
+def _interval_cell(cell: str, ci: PooledInterval, digits: int = 3) -> str:
+    if math.isfinite(ci.ci_low):
+        cell += f" [{ci.ci_low:.{digits}f}, {ci.ci_high:.{digits}f}]"
+    return cell
+
+
 def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
@@ -47,20 +53,25 @@ def markdown_report(summaries: Sequence[MethodSummary], meta: Mapping[str, Any])
         "# Evaluation results",
         "",
         f"map `{meta['map']}` · protocol `{meta['protocol']}` · {meta['n_episodes']} episodes "
-        f"(seeds {meta['seeds_text']}) · {meta['max_steps']} steps + the spawn state",
+        f"(seeds {meta['seeds_text']}) · {meta['max_steps']} steps + the spawn state"
+        + (f" · sampling seed {meta['sampling_seed']}" if meta.get("sampling_seed") else ""),
         "",
         "## The paper's Table (reference aggregation)",
         "",
         "Per target: time average over every recorded timestep, detected or not (undetected: the "
         "Kalman prior, covariance eigenvalues clipped to 250²); pooled over all targets of all episodes; "
         "mean ± population std; N = targets. This is how the authors' released evaluation code "
-        "computes the paper's Table.",
+        "computes the paper's Table. [95 % CI] of the mean with the episodes as independent draws "
+        "(the targets of one episode are not independent: a cluster-robust ratio interval).",
         "",
     ]
     rows = []
     for s in summaries:
         t = s.reference_table
-        rows.append([s.method, str(t["rmse"].n)] + [_pm(t[k].mean, t[k].std) for k in PAPER_METRICS])
+        rows.append(
+            [s.method, str(t["rmse"].n)]
+            + [_interval_cell(_pm(t[k].mean, t[k].std), s.reference_table_ci[k]) for k in PAPER_METRICS]
+        )
     lines += _table(["Method", "N", "RMSE [px]", "NLL", "Entropy"], rows)
     lines += [
         "",
@@ -123,6 +134,7 @@ def _csv_rows(summaries: Sequence[MethodSummary]) -> list[dict[str, Any]]:
     for s in summaries:
         for k in PAPER_METRICS:
             t: M.Summary = s.reference_table[k]
+            ci = s.reference_table_ci[k]
             rows.append(
                 {
                     "method": s.method,
@@ -130,8 +142,8 @@ def _csv_rows(summaries: Sequence[MethodSummary]) -> list[dict[str, Any]]:
                     "metric": k,
                     "mean": t.mean,
                     "std": t.std,
-                    "ci_low": "",
-                    "ci_high": "",
+                    "ci_low": ci.ci_low if math.isfinite(ci.ci_low) else "",
+                    "ci_high": ci.ci_high if math.isfinite(ci.ci_high) else "",
                     "n": t.n,
                 }
             )
@@ -210,7 +222,9 @@ def write_results(
                 "n_targets": s.n_targets,
                 "seeds": list(s.seeds),
                 "wall_s": s.wall_s,
-                "reference_table": {k: asdict(v) for k, v in s.reference_table.items()},
+                "reference_table": {
+                    k: {**asdict(v), **asdict(s.reference_table_ci[k])} for k, v in s.reference_table.items()
+                },
                 "paper_episode": {k: asdict(v) for k, v in s.paper.items()},
                 "reference_episode": {k: asdict(v) for k, v in s.reference_episode.items()},
                 "behaviour": {k: asdict(v) for k, v in s.behaviour.items()},

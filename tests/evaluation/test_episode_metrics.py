@@ -100,13 +100,18 @@ def test_summary_pools_targets_and_writes_tables(tmp_path: Path) -> None:
     meta = {"map": "x.png", "protocol": "reference", "n_episodes": 2, "seeds_text": "5, 6", "max_steps": 3}
     files = write_results(tmp_path, [summary], results, meta)
     md = files["md"].read_text()
-    assert f"| m | 4 | {table.mean:.3f} ± {table.std:.3f} |" in md
+    # Both episodes hold the same two targets: the episode-level interval has width 0.
+    ci = summary.reference_table_ci["rmse"]
+    assert ci.n_groups == 2 and ci.ci_low == pytest.approx(table.mean) == pytest.approx(ci.ci_high)
+    assert f"| m | 4 | {table.mean:.3f} ± {table.std:.3f} [{ci.ci_low:.3f}, {ci.ci_high:.3f}] |" in md
     assert "2 / 4" in md
     rows = list(csv.DictReader(files["csv"].open()))
     ref = next(r for r in rows if r["aggregation"] == "reference_table" and r["metric"] == "rmse")
     assert float(ref["mean"]) == pytest.approx(table.mean) and ref["n"] == "4"
+    assert float(ref["ci_low"]) == pytest.approx(ci.ci_low)
     payload = json.loads(files["json"].read_text())
     assert payload["methods"][0]["reference_table"]["rmse"]["n"] == 4
+    assert payload["methods"][0]["reference_table"]["rmse"]["ci_high"] == pytest.approx(ci.ci_high)
     assert payload["episodes"][0]["freeze_step"] is None  # NaN is written as null
     assert len(list(csv.DictReader(files["episodes_csv"].open()))) == 2
 

@@ -132,3 +132,53 @@ def test_plugged_in_method_kind_runs_and_its_failure_names_it(
     )
     with pytest.raises(RuntimeError, match=r"method 'explodes', seed 9 failed: RuntimeError\('boom'\)"):
         evaluate(cfg)
+
+
+class _RandomWalk:
+    """A method whose moves come only from the seed it is reset with."""
+
+    def reset(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs: dict[str, np.ndarray], env: object) -> np.ndarray:
+        return self.rng.uniform(-1.0, 1.0, 2).astype(np.float32)
+
+
+def _build_random_walk(spec: object, device: str) -> _RandomWalk:
+    return _RandomWalk()
+
+
+def test_sampling_seed_redraws_the_method_on_the_same_episodes(
+    make_tiny_map: Callable[[int], Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from lerobot_matt.evaluation import methods
+    from lerobot_matt.evaluation.evaluation_episode import method_seed
+
+    assert method_seed(7, 0) == 7 and method_seed(7, 1) == 7 + 2**32
+    monkeypatch.setattr(methods, "_REGISTRY", dict(methods._REGISTRY))
+    methods.register_method_kind(methods.MethodKind("walk", needs_checkpoint=False, build=_build_random_walk))
+
+    def run(sampling_seed: int, name: str) -> list[np.ndarray]:
+        cfg = EvaluateConfig(
+            map_spec=str(make_tiny_map(1)),
+            methods=parse_methods("walk"),
+            seeds=(3, 4),
+            max_steps=10,
+            out_dir=tmp_path / name,
+            progress=False,
+            sampling_seed=sampling_seed,
+        )
+        out = evaluate(cfg)
+        assert (
+            json.loads((tmp_path / name / "results.json").read_text())["meta"]["sampling_seed"]
+            == sampling_seed
+        )
+        return [r.pose for r in sorted(out.episodes, key=lambda r: r.episode)]
+
+    base, again, other = run(0, "a"), run(0, "b"), run(1, "c")
+    for a, b, c in zip(base, again, other, strict=True):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a[0], c[0])  # the same spawn: the episode is unchanged
+        assert not np.array_equal(a, c)
+    with pytest.raises(ValueError, match="sampling_seed"):
+        EvaluateConfig(map_spec="x.png", methods=parse_methods("walk"), seeds=(1,), sampling_seed=-1)
