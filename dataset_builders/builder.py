@@ -179,7 +179,7 @@ def _is_empty_lerobot_folder(root: Path) -> bool:
 
 
 def _completed_summary(config: BuildConfig, meta: dict[str, Any], t0: float) -> BuildSummary:
-    if meta["recipe"] != config.recipe():
+    if BuildConfig.comparable_recipe(meta["recipe"]) != config.recipe():
         from lerobot_matt.dataset_builders.store import BuildStateError
 
         raise BuildStateError(f"--resume: {config.root} is a complete dataset built with other settings")

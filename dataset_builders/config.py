@@ -18,8 +18,9 @@ from lerobot_matt.envs.world.map_spec import parse_map_spec
 PROCEDURAL = "procedural"
 SOURCES = ("env", "synthetic")
 _REPO_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*/[A-Za-z0-9][A-Za-z0-9._-]*$")
-# Fields that change neither the episodes nor their order: a resume may use other values.
-_NON_RECIPE_FIELDS = ("root", "workers", "resume", "checkpoint_every")
+# Fields that change neither the episodes nor their order: a resume or a merge may see other values.
+# repo_id and root only name where a build lives (each shard of a --shard build has its own).
+NON_RECIPE_FIELDS = ("repo_id", "root", "workers", "resume", "checkpoint_every")
 
 
 @dataclass(frozen=True)
@@ -27,7 +28,8 @@ class BuildConfig:
     """A dataset build.
 
     Attributes:
-        repo_id: ``USER/NAME`` of the dataset (local name and Hub repository).
+        repo_id: ``USER/NAME`` of the dataset (local name and Hub repository). Not part of the recipe:
+            it names the dataset, so shards of one build may have their own and a resume may rename it.
         root: local dataset folder (LeRobot ``root``); must not exist yet unless ``resume``.
         maps: map specs (``lerobot_matt.envs.world.map_spec``): ``procedural`` (a fresh plan per
             episode, tight or roomy), another family (``procedural-tight``, ...), a fixed plan
@@ -142,13 +144,19 @@ class BuildConfig:
     def recipe(self) -> dict[str, Any]:
         """The fields that determine the episodes; a resume must match them exactly."""
         data = self.to_dict()
-        for name in _NON_RECIPE_FIELDS:
+        for name in NON_RECIPE_FIELDS:
             data.pop(name)
         if not self.dagger.active:
             data.pop("dagger")  # builds from before DAgger existed resume with the same recipe
         # Map files are identified by their resolved path; the content hash is in the provenance.
         data["maps"] = [m if parse_map_spec(m).path is None else str(Path(m).resolve()) for m in self.maps]
         return data
+
+    @staticmethod
+    def comparable_recipe(recorded: dict[str, Any]) -> dict[str, Any]:
+        """A recipe read from a dataset, comparable with :meth:`recipe`: builds made before ``repo_id``
+        left the recipe recorded it there."""
+        return {k: v for k, v in recorded.items() if k not in NON_RECIPE_FIELDS}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], **overrides: Any) -> BuildConfig:

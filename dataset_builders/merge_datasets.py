@@ -111,9 +111,9 @@ def check_shards(roots: Sequence[Path]) -> list[ShardInfo]:
     if missing:
         raise MergeError(f"shard(s) {', '.join(f'{i}/{count}' for i in missing)} missing")
     infos.sort(key=lambda info: info.shard.index)
-    reference = _recipe_without_shard(infos[0].meta)
+    reference = shard_contents(infos[0].meta)
     for info in infos[1:]:
-        other = _recipe_without_shard(info.meta)
+        other = shard_contents(info.meta)
         if other != reference:
             diff = sorted(k for k in set(reference) | set(other) if reference.get(k) != other.get(k))
             raise MergeError(
@@ -123,9 +123,19 @@ def check_shards(roots: Sequence[Path]) -> list[ShardInfo]:
     return infos
 
 
-def _recipe_without_shard(meta: dict[str, Any]) -> dict[str, Any]:
-    recipe = dict(meta["recipe"])
+def shard_contents(meta: dict[str, Any]) -> dict[str, Any]:
+    """What a shard's episodes are made of: its recipe without the shard and without what only names
+    where it lives (repo id, folder; ``BuildConfig.comparable_recipe``), map files by their content hash
+    rather than their path, since each machine may keep the floor plans in another folder (each
+    episode's provenance keeps the path its shard read)."""
+    recipe = BuildConfig.comparable_recipe(meta["recipe"])
     recipe.pop("shard", None)
+    hashes = {m["spec"]: m["sha256"] for m in meta.get("maps", []) if m.get("sha256")}
+    specs = meta["build_config"]["maps"]
+    recipe["maps"] = [
+        f"sha256:{hashes[spec]}" if spec in hashes else entry
+        for spec, entry in zip(specs, recipe["maps"], strict=True)
+    ]
     return recipe
 
 

@@ -34,6 +34,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_matt.dataset_builders.build_totals import build_totals
 from lerobot_matt.dataset_builders.card import write_card
+from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.dataset_episode import DatasetEpisode
 from lerobot_matt.dataset_builders.fast_write import fast_save_episode
 from lerobot_matt.dataset_builders.features import FPS
@@ -181,18 +182,18 @@ class DatasetStore:
         state = cls._read_state(root)
         if state is None:
             raise BuildStateError(f"--root {root}: no interrupted build to resume (no {STATE_DIR}/ state)")
-        if state["recipe"] != build_meta["recipe"]:
-            diff = sorted(
-                k
-                for k in set(state["recipe"]) | set(build_meta["recipe"])
-                if state["recipe"].get(k) != build_meta["recipe"].get(k)
-            )
+        started = BuildConfig.comparable_recipe(state["recipe"])
+        recipe = BuildConfig.comparable_recipe(build_meta["recipe"])
+        if started != recipe:
+            diff = sorted(k for k in set(started) | set(recipe) if started.get(k) != recipe.get(k))
             raise BuildStateError(
                 f"--resume: the dataset in {root} was built with other settings ({', '.join(diff)}); "
                 "resume with the original arguments or build into a new --root"
             )
         if state["repo_id"] != repo_id:
-            raise BuildStateError(f"--resume: {root} holds {state['repo_id']!r}, not --repo-id {repo_id!r}")
+            # The repo id names the dataset, it is not in the episodes: the build continues and its
+            # provenance records the new name.
+            logger.warning("resuming %s (started as %r) as --repo-id %r", root, state["repo_id"], repo_id)
         code = {"versions": build_meta.get("versions"), "git": build_meta.get("git")}
         if state.get("code") not in (None, code):
             # Same recipe, other code: the episodes after the resume may differ from a rebuild's.

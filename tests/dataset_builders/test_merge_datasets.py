@@ -19,7 +19,7 @@ from lerobot_matt.dataset_builders.merge_datasets import MergeError, merge_shard
 from lerobot_matt.dataset_builders.provenance import BUILD_META, EPISODES_META, read_jsonl
 from lerobot_matt.dataset_builders.store import DatasetStore
 
-from .conftest import REPO_ID, data_table, load
+from .conftest import data_table, load
 from .test_hub import FakeHub
 
 EPISODES = 5  # shard 0/2 holds plan indices 0..1, shard 1/2 holds 2..4
@@ -91,8 +91,7 @@ def test_merged_provenance_describes_the_merged_set(
     assert meta["complete"] and meta["episodes"] == EPISODES
     assert meta["frames"] == full_meta["frames"]
     assert meta["build_config"]["shard"] is None and meta["build_config"]["repo_id"] == MERGED
-    recipe = {**meta["recipe"], "repo_id": REPO_ID}
-    assert recipe == full_meta["recipe"]  # the unsharded build it equals
+    assert meta["recipe"] == full_meta["recipe"]  # the unsharded build it equals
     assert "--shard" not in meta["rebuild"] and "--episodes 5" in meta["rebuild"]
     assert meta["episodes_per_expert_and_map"] == full_meta["episodes_per_expert_and_map"]
     shards_meta = meta["merged"]["shards"]
