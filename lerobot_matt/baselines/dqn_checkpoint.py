@@ -2,7 +2,8 @@
 
 A checkpoint is a directory::
 
-    DIR/model.zip             stable-baselines3 ``DQN.save`` (weights, policy kwargs, hyper-parameters)
+    DIR/model.zip             stable-baselines3 ``DQN.save`` (weights, policy kwargs, hyper-parameters);
+                              loaded by ``dqn_network.load_policy``, which never unpickles it
     DIR/dqn_checkpoint.json   {"type": "dqn", "format_version", "action_table" (px), "max_step_px",
                                "config", "training"}
 
@@ -98,7 +99,11 @@ def read_checkpoint(path: str | Path) -> DqnCheckpoint:
 
 
 class DqnPolicy:
-    """A trained DQN as a deterministic controller over raw env observations."""
+    """A trained DQN as a deterministic controller over raw env observations.
+
+    ``model`` is the SB3 Q policy (``stable_baselines3.dqn.policies.MultiInputPolicy``); its greedy
+    ``predict`` is what ``DQN.predict(..., deterministic=True)`` returns.
+    """
 
     name = "dqn"
 
@@ -126,10 +131,13 @@ class DqnPolicy:
 
 
 def load_dqn_policy(path: str | Path, device: str = "cpu") -> DqnPolicy:
-    """Load ``DIR`` (or ``DIR/model.zip``) written by ``lerobot-matt train-dqn``."""
-    from stable_baselines3 import DQN
+    """Load ``DIR`` (or ``DIR/model.zip``) written by ``lerobot-matt train-dqn``.
+
+    Not ``DQN.load``, which unpickles the zip's serialized entries (code execution from a crafted file):
+    the Q policy is rebuilt from ``dqn_checkpoint.json``'s config and only its tensors are read
+    (``lerobot_matt.baselines.dqn_network``). ValueError naming the file when ``model.zip`` does not fit.
+    """
+    from lerobot_matt.baselines.dqn_network import load_policy
 
     checkpoint = read_checkpoint(path)
-    # A 1-slot replay buffer: inference never samples, and the trained size would be allocated otherwise.
-    model = DQN.load(str(checkpoint.model_path), device=device, custom_objects={"buffer_size": 1})
-    return DqnPolicy(model, checkpoint)
+    return DqnPolicy(load_policy(checkpoint.model_path, checkpoint.config, device), checkpoint)

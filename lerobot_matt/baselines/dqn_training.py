@@ -22,9 +22,8 @@ from tqdm import tqdm
 from lerobot_matt.baselines.dqn_checkpoint import MODEL_FILE, write_metadata
 from lerobot_matt.baselines.dqn_config import DqnConfig
 from lerobot_matt.baselines.dqn_env import make_dqn_env
-from lerobot_matt.baselines.features_extractor import TrackingFeaturesExtractor
+from lerobot_matt.baselines.dqn_network import policy_kwargs
 from lerobot_matt.envs.presets import make_params
-from lerobot_matt.policies.matt_diff.encoders import TargetEncoderConfig
 
 
 @dataclass(frozen=True)
@@ -88,19 +87,6 @@ def build_model(config: DqnConfig) -> DQN:
         return lambda: Monitor(make_dqn_env(config, spec))
 
     vec_env = DummyVecEnv([env_fn(spec) for spec in config.maps])
-    policy_kwargs = {
-        "features_extractor_class": TrackingFeaturesExtractor,
-        "features_extractor_kwargs": {
-            "map_embed_dim": config.map_embed_dim,
-            "target_encoder": TargetEncoderConfig(
-                dim=config.target_dim,
-                n_layers=config.target_layers,
-                ff_dim=2 * config.target_dim,
-                dropout=0.0,
-            ),
-        },
-        "net_arch": list(config.net_arch),
-    }
     return DQN(
         "MultiInputPolicy",
         vec_env,
@@ -116,7 +102,7 @@ def build_model(config: DqnConfig) -> DQN:
         exploration_initial_eps=config.exploration_initial_eps,
         exploration_final_eps=config.exploration_final_eps,
         max_grad_norm=config.max_grad_norm,
-        policy_kwargs=policy_kwargs,
+        policy_kwargs=policy_kwargs(config),
         seed=config.seed,
         device="cpu",
         verbose=0,

@@ -47,7 +47,7 @@ def _check(runs: Sequence[tuple[Path, RunArchive]]) -> None:
 
 
 def merge_runs(run_dirs: Sequence[Path], out_dir: Path) -> EvaluationOutput:
-    """Read every run's ``episodes.pkl``, renumber, and write the merged report to ``out_dir``."""
+    """Read every run's ``episodes.npz``, renumber, and write the merged report to ``out_dir``."""
     if len(run_dirs) < 2:
         raise EvaluationInputError(f"merge needs at least 2 run directories, got {len(run_dirs)}")
     try:

@@ -90,5 +90,5 @@ def test_merge_refuses_overlapping_seeds_and_other_settings(
     evaluate(dataclasses.replace(cfg, max_steps=20))
     with pytest.raises(EvaluationInputError, match=r"max_steps=20"):
         merge_runs([parts[0], other], tmp_path / "m2")
-    with pytest.raises(EvaluationInputError, match=r"no episodes.pkl"):
+    with pytest.raises(EvaluationInputError, match=r"no episodes.npz"):
         merge_runs([parts[0], tmp_path], tmp_path / "m3")
