@@ -13,6 +13,8 @@ import itertools
 import json
 import statistics
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -104,6 +106,18 @@ def _timed(fn: Any) -> tuple[float, float]:
     return 1000 * (time.perf_counter() - w0), 1000 * (time.thread_time() - c0)
 
 
+@contextmanager
+def _without_value_checks() -> Iterator[None]:
+    """The policy with its observation value checks (NaN / inf, documented ranges) switched off, to
+    measure what they cost; shapes and keys are still checked."""
+    from unittest import mock
+
+    from lerobot_matt.policies.matt_diff import features
+
+    with mock.patch.object(features, "check_observation_values", lambda *args: None):
+        yield
+
+
 def measure_inference(
     preset: str, inference_steps: int | None, repeats: int, seed: int = 0
 ) -> dict[str, Any]:
@@ -112,9 +126,11 @@ def measure_inference(
     one sampling), which is what an episode pays per chunk.
 
     Both wall-clock and thread CPU time are reported: on a shared machine the wall time of anything
-    longer than a scheduler slice includes other processes' turns, the CPU time does not.
+    longer than a scheduler slice includes other processes' turns, the CPU time does not. The
+    ``select_action`` chunk is also timed without the observation value checks (alternating with the
+    checked one in every repeat) and the checks alone on one frame.
     """
-    from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP
+    from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, check_observation_values
     from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
 
     cfg = _config(preset, inference_steps)
@@ -129,16 +145,21 @@ def measure_inference(
         for f in frames:
             policy.select_action(f)
 
-    def timed_select(safe: bool) -> tuple[float, float]:
+    def timed_select(safe: bool, checked: bool = True) -> tuple[float, float]:
         policy.config.safe_sampling = safe
         policy.reset()
         policy.select_action(frames[0])  # fills the queues; the next T_a calls form exactly one chunk
-        return _timed(select_chunk)
+        if checked:
+            return _timed(select_chunk)
+        with _without_value_checks():
+            return _timed(select_chunk)
 
     runs: dict[str, list[tuple[float, float]]] = {
         "chunk": [],
         "select": [],
         "select_safe": [],
+        "select_unchecked": [],
+        "value_check": [],
         "encode": [],
         "sample": [],
     }
@@ -151,6 +172,8 @@ def measure_inference(
             runs["chunk"].append(_timed(lambda: policy.predict_action_chunk(window)))
             runs["select"].append(timed_select(safe=False))
             runs["select_safe"].append(timed_select(safe=True))
+            runs["select_unchecked"].append(timed_select(safe=False, checked=False))
+            runs["value_check"].append(_timed(lambda: check_observation_values(cfg, frames[0], "perf")))
             runs["encode"].append(_timed(lambda: policy.diffusion.encode_frames(frames[0])))
             runs["sample"].append(
                 _timed(lambda: policy.diffusion.generate_actions_from_embeddings(cond, poses, ego_map))
@@ -170,6 +193,13 @@ def measure_inference(
         "safe_n_candidates": cfg.safe_n_candidates,
         "chunk_cpu_ms_select_action_safe": med("select_safe", 1),
         "safe_over_plain": med("select_safe", 1) / med("select", 1),
+        "chunk_cpu_ms_select_action_unchecked": med("select_unchecked", 1),
+        # Paired per repeat (the two runs are adjacent in time), then the median: steadier than a ratio of
+        # medians on a shared machine.
+        "checked_over_unchecked": statistics.median(
+            c[1] / u[1] for c, u in zip(runs["select"], runs["select_unchecked"], strict=True)
+        ),
+        "value_check_one_frame_cpu_ms": med("value_check", 1),
         "chunk_cpu_ms_predict_action_chunk": med("chunk", 1),
         "chunk_wall_ms_predict_action_chunk": med("chunk", 0),
         "encode_one_frame_cpu_ms": med("encode", 1),
@@ -306,7 +336,9 @@ def _run(args: argparse.Namespace) -> int:
         f"{inf['chunk_cpu_ms_select_action']:.1f} ms CPU ({inf['chunk_wall_ms_select_action']:.1f} ms wall) "
         f"via select_action, {inf['chunk_cpu_ms_predict_action_chunk']:.1f} ms CPU via predict_action_chunk "
         f"(median of {args.repeats}); safe sampling (N = {inf['safe_n_candidates']}): "
-        f"{inf['chunk_cpu_ms_select_action_safe']:.1f} ms CPU, x{inf['safe_over_plain']:.2f} the plain chunk"
+        f"{inf['chunk_cpu_ms_select_action_safe']:.1f} ms CPU, x{inf['safe_over_plain']:.2f} the plain "
+        f"chunk; observation value checks: {inf['value_check_one_frame_cpu_ms']:.3f} ms CPU per frame, "
+        f"x{inf['checked_over_unchecked']:.3f} the chunk without them"
     )
     if "training" in result:
         tr = result["training"]
