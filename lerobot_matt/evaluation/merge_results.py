@@ -20,7 +20,7 @@ from lerobot_matt.evaluation.report import write_report
 from lerobot_matt.evaluation.runner import EvaluationOutput, seeds_text
 
 # Settings that must be equal in every run (the seeds are what differs).
-_SAME = ("map", "protocol", "max_steps", "methods")
+_SAME = ("map", "protocol", "max_steps", "methods", "sampling_seed")
 
 
 def _check(runs: Sequence[tuple[Path, RunArchive]]) -> None:
@@ -70,6 +70,7 @@ def merge_runs(run_dirs: Sequence[Path], out_dir: Path) -> EvaluationOutput:
         "seeds_text": seeds_text(tuple(seeds)),
         "n_episodes": len(seeds),
         "max_steps": first["max_steps"],
+        "sampling_seed": first["sampling_seed"],
         "methods": first["methods"],
         "plot_episode": first["plot_episode"],
         "workers": sum(int(run.meta["workers"]) for _, run in runs),
