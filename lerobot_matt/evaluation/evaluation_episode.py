@@ -85,8 +85,11 @@ def apply_prior_only(record: EvaluationRecord, base: Any) -> EvaluationRecord:
 
 def method_seed(seed: int, sampling_seed: int) -> int:
     """The seed a method is reset with: the episode seed itself for ``sampling_seed`` 0 (the documented
-    runs), a disjoint 64-bit value for every other sampling seed (episode seeds stay below 2**32)."""
-    return seed + (sampling_seed << 32)
+    runs), else a 32-bit hash of both. 32 bits, because torch's CPU generator keeps only the low 32 bits
+    of a seed: ``seed + (k << 32)`` would redraw nothing."""
+    if sampling_seed == 0:
+        return seed
+    return int(np.random.SeedSequence([seed, sampling_seed]).generate_state(1, dtype=np.uint32)[0])
 
 
 def run_evaluation_episode(

@@ -135,13 +135,17 @@ def test_plugged_in_method_kind_runs_and_its_failure_names_it(
 
 
 class _RandomWalk:
-    """A method whose moves come only from the seed it is reset with."""
+    """A method whose moves come only from the seed it is reset with, drawn as a torch policy draws."""
 
     def reset(self, seed: int) -> None:
-        self.rng = np.random.default_rng(seed)
+        import torch
+
+        self.gen = torch.Generator().manual_seed(seed)
 
     def act(self, obs: dict[str, np.ndarray], env: object) -> np.ndarray:
-        return self.rng.uniform(-1.0, 1.0, 2).astype(np.float32)
+        import torch
+
+        return (torch.rand(2, generator=self.gen) * 2 - 1).numpy()
 
 
 def _build_random_walk(spec: object, device: str) -> _RandomWalk:
@@ -154,7 +158,9 @@ def test_sampling_seed_redraws_the_method_on_the_same_episodes(
     from lerobot_matt.evaluation import methods
     from lerobot_matt.evaluation.evaluation_episode import method_seed
 
-    assert method_seed(7, 0) == 7 and method_seed(7, 1) == 7 + 2**32
+    assert method_seed(7, 0) == 7
+    seeds = {method_seed(s, k) for s in range(50) for k in range(4)}
+    assert len(seeds) == 200 and max(seeds) < 2**32  # torch keeps 32 bits of a seed
     monkeypatch.setattr(methods, "_REGISTRY", dict(methods._REGISTRY))
     methods.register_method_kind(methods.MethodKind("walk", needs_checkpoint=False, build=_build_random_walk))
 
