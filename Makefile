@@ -59,6 +59,7 @@ reproduce: $(STAMP)
 		--env-kwargs '{"preset": "reference", "collision_mode": "block"}' --resume
 	$(TRAIN) --config_path=policies/matt_diff/presets/cpu.json --output_dir=$(OUT)/train/matt_diff
 	$(TRAIN) --config_path=policies/matt_diff/presets/cpu.json --policy.use_map_encoder=false --policy.safe_sampling=false \
+		--policy.clearance_input=false \
 		--output_dir=$(OUT)/train/matt_diff_nomap
 	$(TRAIN) --config_path=policies/matt_bc/presets/cpu.json --policy.heading_input=true \
 		--output_dir=$(OUT)/train/matt_bc
