@@ -323,7 +323,7 @@ TABLE: dict[str, Entry] = {
         ),
         env=(("NULL", "@matt_diff"), ("FRONTIER", "@matt_diff"), ("TIME", "@matt_diff")),
         run=False,
-        why=f"{SHORT} the same training and val-loss run in docs/policy.md > 4., evaluate in 11.",
+        why=f"{SHORT} the same training and val-loss run in docs/policy.md > 4., tagged evaluate in 10.",
     ),
     "docs/scaling.md > Recipe: N machines, the Hub as meeting point": Entry(
         run=False,
