@@ -41,6 +41,7 @@ def test_dagger_needs_block_collisions(make_config: Callable[..., BuildConfig]) 
         make_config(source="env", dagger=DaggerConfig(policy=str(SHIPPED)))
 
 
+@pytest.mark.closed_loop
 def test_policy_drives_and_the_expert_labels(make_config: Callable[..., BuildConfig]) -> None:
     from lerobot_matt.dataset_builders.builder import build_dataset
 
@@ -84,6 +85,7 @@ def test_policy_drives_and_the_expert_labels(make_config: Callable[..., BuildCon
     assert "**DAgger**" in card and "probability 0.3" in card
 
 
+@pytest.mark.closed_loop
 def test_dagger_build_is_deterministic(make_config: Callable[..., BuildConfig]) -> None:
     from lerobot_matt.dataset_builders.builder import build_dataset
 

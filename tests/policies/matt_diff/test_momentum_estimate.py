@@ -117,6 +117,7 @@ def test_identified_momentum_rejects_what_only_the_prior_keeps_short_of_a_wall()
         assert counters.fallbacks == fallbacks, momentum
 
 
+@pytest.mark.closed_loop
 @pytest.mark.parametrize(("preset_momentum", "expected"), [(0.0, 0.0), (0.5, 0.5)])
 def test_policy_identifies_the_env_it_runs_in(
     make_config: Callable[..., MattDiffConfig], preset_momentum: float, expected: float

@@ -77,6 +77,7 @@ def safe_policy(make_config: Callable[..., MattDiffConfig]) -> MattDiffPolicy:
     return MattDiffPolicy(cfg).eval()
 
 
+@pytest.mark.closed_loop
 def test_executed_chunks_never_hit_the_corridor_walls(safe_policy: MattDiffPolicy) -> None:
     env = corridor_env()
     plain_hits = plain_total = 0
