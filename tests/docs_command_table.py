@@ -157,6 +157,13 @@ TABLE: dict[str, Entry] = {
         "procedural-plan line runs",
         expect=("outputs/evaluate/results.md",),
     ),
+    "docs/evaluation.md > How large the noise is": Entry(
+        subs=(
+            ("--seeds 57-76 --max-steps 1000", "--seeds 57-57 --max-steps 4"),
+            ("for k in 0 1 2", "for k in 0 1"),
+        ),
+        expect=("outputs/spread/s1/results.md", "outputs/spread/default/results.md"),
+    ),
     "docs/evaluation_in_lerobot.md > Getting them out of `lerobot-eval`": Entry(
         subs=(("--env.type=matt_tracking", "--env.type=matt_tracking --env.episode_length=4"), *LEROBOT_EVAL),
         fixtures=(CKPT,),
