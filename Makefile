@@ -25,8 +25,11 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy -p lerobot_matt
 
+# Parallel over the cores (pytest-xdist); then the closed-loop tests once more under ATen's portable
+# kernels: a closed loop amplifies float rounding, so a property they check must hold on any CPU.
 test: lint typecheck
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist worksteal
+	ATEN_CPU_CAPABILITY=default $(BIN)/python -m pytest -q -n auto --dist worksteal -m closed_loop
 
 demo: $(STAMP)
 	$(BIN)/python -m lerobot_matt.demo
