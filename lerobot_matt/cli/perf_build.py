@@ -91,10 +91,10 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                 root = scratch / f"w{workers}_r{rep}"
                 config = _config(args, "perf/build", root, workers=workers, seed=args.seed + rep)
                 self_before = resource.getrusage(resource.RUSAGE_SELF)
-                children_before = resource.getrusage(resource.RUSAGE_CHILDREN)
                 summary = build_dataset(config, progress=False)
                 writer_cpu = _cpu(resource.getrusage(resource.RUSAGE_SELF)) - _cpu(self_before)
-                worker_cpu = _cpu(resource.getrusage(resource.RUSAGE_CHILDREN)) - _cpu(children_before)
+                # Measured by the workers: they are the fork server's children, not this process's.
+                worker_cpu = summary.worker_cpu_seconds
                 frames = max(summary.frames, 1)
                 runs[workers].append(
                     {
