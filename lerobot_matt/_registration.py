@@ -16,9 +16,10 @@ def register_all() -> None:
     Every module is part of the package: one that is missing or fails to import is an error.
     """
     register_gym()
-    # Each import registers a draccus choice (env config, policy configs) or patches LeRobot.
+    # Each import registers a draccus choice (env config, policy configs) or patches LeRobot or torch.
     import lerobot_matt.dataset_builders.loader_patch
     import lerobot_matt.dataset_builders.video_probe
     import lerobot_matt.envs.lerobot_config
+    import lerobot_matt.gloo_teardown
     import lerobot_matt.policies.matt_bc.configuration_matt_bc
     import lerobot_matt.policies.matt_diff.configuration_matt_diff  # noqa: F401

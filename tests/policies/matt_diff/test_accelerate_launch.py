@@ -2,7 +2,9 @@
 
 Each of the two training processes reports at exit (through a ``sitecustomize`` on ``PYTHONPATH``)
 whether ``matt_diff`` was registered and the loader patch active in it; the checkpoint must be written
-once, record 2 processes, load, and select actions.
+once, record 2 processes, load, and select actions. The launch runs once: a rank that stalls at exit
+(the gloo teardown deadlock that ``lerobot_matt/gloo_teardown.py`` prevents) fails the test after the
+timeout, with every process's Python stacks in the output.
 """
 
 from __future__ import annotations
@@ -10,11 +12,11 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import signal
 import socket
 import subprocess
 import sys
+import time
 import uuid
 from pathlib import Path
 
@@ -28,10 +30,16 @@ from ..conftest import build_expert_dataset, fixed_observation, tiny_cli_flags
 BIN = Path(sys.executable).parent
 
 PROBE = """
-import atexit, os, sys
+import atexit, faulthandler, os, signal, sys
+
+# A stalled launch is diagnosable: on a timeout the test sends SIGUSR1 and each process writes every
+# thread's Python stack to its stderr (the log) before it is killed.
+faulthandler.register(signal.SIGUSR1, all_threads=True)
 
 def _report():
-    if "lerobot-train" not in " ".join(sys.argv):
+    # Only the training processes (torchrun sets RANK): the launcher's argv names lerobot-train too, and
+    # importing LeRobot there at exit cost 5-10 s of every run for nothing the test reads.
+    if "lerobot-train" not in " ".join(sys.argv) or "RANK" not in os.environ:
         return
     from lerobot.configs.policies import PreTrainedConfig
     patch = sys.modules.get("lerobot_matt.dataset_builders.loader_patch")
@@ -51,54 +59,51 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _kill_tagged(token: str) -> None:
-    """SIGKILL every process whose environment carries ``MATT_LAUNCH_TOKEN=token``: torch's elastic
-    agent starts each worker in a session of its own, out of reach of the launcher's process group."""
+def _signal_tagged(token: str, signum: int) -> None:
+    """Send ``signum`` to every process whose environment carries ``MATT_LAUNCH_TOKEN=token``: torch's
+    elastic agent starts each worker in a session of its own, out of reach of the launcher's group."""
     tag = f"MATT_LAUNCH_TOKEN={token}".encode()
     for entry in Path("/proc").glob("[0-9]*"):
         try:
             if tag in (entry / "environ").read_bytes().split(b"\0"):
-                os.kill(int(entry.name), signal.SIGKILL)
+                os.kill(int(entry.name), signum)
         except (OSError, ProcessLookupError):
             continue  # gone meanwhile, or not ours to read
 
 
-def _launch(
-    cmd: list[str], cwd: Path, env: dict[str, str], timeout: float, output_dir: Path
-) -> tuple[int, str]:
-    """Run the launch in its own process group on a fresh rendezvous port; on a timeout kill the
-    launcher and its workers, print what it wrote, and try once more from an empty ``output_dir``.
+def _launch(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float) -> tuple[int, str]:
+    """Run the launch once, in its own process group on a fresh rendezvous port, and return its exit
+    code and output. On a timeout every process of the launch dumps its Python stacks into the output
+    (SIGUSR1, see PROBE), is killed, and the test fails with that output: no retry, a stall is a bug.
 
-    The two-process gloo launch has hung once in 20 CI runs on a loaded 2-core box while it passes in
-    20 s alone: a retry with the first try's output printed keeps such a stall visible without failing
-    the suite, while a real failure (a non-zero exit) still fails at once. The output goes to a file,
-    not a pipe: a pipe held open by a stalled worker would block the wait itself.
+    The output goes to a file, not a pipe: a pipe held open by a stalled worker would block the wait.
     """
-    for attempt in (1, 2):
-        shutil.rmtree(output_dir, ignore_errors=True)  # lerobot-train refuses an existing output_dir
-        token = uuid.uuid4().hex
-        log_path = cwd / f"launch_{attempt}.log"
-        port = ["--main_process_port", str(_free_port())]
-        with log_path.open("w") as log:
-            proc = subprocess.Popen(
-                [cmd[0], cmd[1], *port, *cmd[2:]],
-                cwd=cwd,
-                env={**env, "MATT_LAUNCH_TOKEN": token},
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                text=True,
-                start_new_session=True,
+    token = uuid.uuid4().hex
+    log_path = cwd / "launch.log"
+    port = ["--main_process_port", str(_free_port())]
+    with log_path.open("w") as log:
+        proc = subprocess.Popen(
+            [cmd[0], cmd[1], *port, *cmd[2:]],
+            cwd=cwd,
+            env={**env, "MATT_LAUNCH_TOKEN": token},
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            _signal_tagged(token, signal.SIGUSR1)
+            time.sleep(5)  # faulthandler writes from a signal handler; give every process the time
+            os.killpg(proc.pid, signal.SIGKILL)
+            _signal_tagged(token, signal.SIGKILL)
+            proc.wait()
+            pytest.fail(
+                f"accelerate launch timed out after {timeout} s; output, stacks at the end:\n"
+                f"{log_path.read_text()[-20000:]}"
             )
-            try:
-                proc.wait(timeout=timeout)
-                return proc.returncode, log_path.read_text()
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                _kill_tagged(token)
-                proc.wait()
-        out = log_path.read_text()
-        print(f"accelerate launch attempt {attempt} timed out after {timeout} s; output:\n{out[-6000:]}")
-    raise AssertionError(f"accelerate launch timed out twice ({timeout} s each); see the captured output")
+    return proc.returncode, log_path.read_text()
 
 
 @pytest.mark.slow
@@ -139,7 +144,7 @@ def test_accelerate_two_cpu_processes_train_save_once_and_load(tmp_path: Path) -
         *tiny_cli_flags("matt_diff"),
         f"--output_dir={out}",
     ]
-    returncode, log = _launch(cmd, tmp_path, env, timeout=300, output_dir=out)
+    returncode, log = _launch(cmd, tmp_path, env, timeout=300)
     assert returncode == 0, log[-6000:]
 
     # The two processes' lines may interleave without a newline between them.
