@@ -30,7 +30,7 @@ from .docs_blocks import command_blocks, untagged_command_lines
 from .docs_command_table import BC, DIFF, TABLE
 from .docs_hub import LocalHub
 from .docs_programs import run_call
-from .docs_runner import BlockCalls, Entry, expand_ellipsis, prepare_folder, substitute
+from .docs_runner import MAPS, BlockCalls, Entry, expand_ellipsis, prepare_folder, substitute
 from .docs_shell import Call, run_bash
 
 BLOCKS = {block.key: block for block in command_blocks()}
@@ -159,6 +159,9 @@ def test_block_runs_as_documented(
 ) -> None:
     entry = TABLE[key]
     script = substitute(BLOCKS[key].text, entry.subs)
+    if ("$MAPS" in script or "shared/maps" in script) and not MAPS.is_dir():
+        # As every other test that reads the paper's floor plans: they are not part of the repository.
+        pytest.skip(f"the paper maps are not available at {MAPS}")
     folder = tmp_path / "block"
     env = prepare_folder(folder, entry, {name: docs_fixtures.get(name) for name in _fixture_names(entry)})
     calls = BlockCalls(entry)
