@@ -46,6 +46,7 @@ def test_value_checks_can_be_switched_off_for_timing() -> None:
         check_observation_batch(cfg, frame, with_time=False, owner="perf")
 
 
+@pytest.mark.slow
 def test_training_measurement(build_tiny_dataset: Callable[..., Path]) -> None:
     root = build_tiny_dataset("local/perf", max_steps=40, source="synthetic")
     tr = measure_training("cpu", root, "local/perf", batch_size=4, num_workers=0, steps=2, repeats=1)

@@ -1,6 +1,7 @@
 """LeRobot's lerobot-edit-dataset operations on one of our datasets (through ``lerobot-matt edit-dataset``):
 delete_episodes -> split -> merge -> recompute_stats, each result loaded by LeRobot, read bit-identically by
-the loader patch, with our statistics and provenance, and lerobot-train for 2 steps on each."""
+the loader patch, with our statistics and provenance that safe sampling can read; lerobot-train for 2 steps
+on the last one, which went through all four operations."""
 
 import json
 import os
@@ -20,6 +21,7 @@ from lerobot_matt.dataset_builders.edited_stats import dataset_ego_map_stats
 from lerobot_matt.dataset_builders.features import OBS_EGO_MAP, OBS_TARGET_MASK
 from lerobot_matt.dataset_builders.provenance import BUILD_META, EPISODES_META, read_jsonl
 from lerobot_matt.dataset_builders.sampling import training_delta_timestamps
+from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig
 
 from .conftest import REPO_ID, load
 
@@ -61,7 +63,10 @@ def _check(root: Path, episodes: int, source_rows: list[dict]) -> None:
         assert {
             k: v for k, v in by_seed[r["episode_seed"]].items() if k not in ("episode_index", "index")
         } == {k: v for k, v in r.items() if k not in ("episode_index", "index", "edit_origin")}
-    assert json.loads((root / BUILD_META).read_text())["episodes"] == episodes
+    build_meta = json.loads((root / BUILD_META).read_text())
+    assert build_meta["episodes"] == episodes
+    # What the policy reads from the carried provenance when it is built for training.
+    MattDiffConfig().set_safety_dynamics_from_provenance(build_meta["env_params"])
 
 
 def _train_two_steps(root: Path, repo_id: str, out: Path) -> None:
@@ -100,7 +105,6 @@ def test_delete_split_merge_recompute_then_train(built: Callable[..., BuildConfi
         ]
     )
     _check(deleted, 3, source_rows)
-    _train_two_steps(deleted, "t/del", tmp_path / "train_del")
     assert [r["episode_seed"] for r in read_jsonl(deleted / EPISODES_META)] == [
         source_rows[i]["episode_seed"] for i in (0, 2, 3)
     ]
@@ -123,7 +127,6 @@ def test_delete_split_merge_recompute_then_train(built: Callable[..., BuildConfi
     assert sorted(r.root.name for r in written) == ["train", "val"]
     _check(splits / "train", 2, source_rows)
     _check(splits / "val", 1, source_rows)
-    _train_two_steps(splits / "train", "t/train", tmp_path / "train_split")
 
     merged = tmp_path / "merged"
     edit_dataset(
@@ -145,7 +148,6 @@ def test_delete_split_merge_recompute_then_train(built: Callable[..., BuildConfi
         str(splits / "train"),
         str(splits / "val"),
     ]
-    _train_two_steps(merged, "t/merged", tmp_path / "train_merged")
 
     recomputed = tmp_path / "recomputed"
     edit_dataset(

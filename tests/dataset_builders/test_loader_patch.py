@@ -113,6 +113,7 @@ def test_column_names_are_read_once_per_reader_and_not_pickled(
     assert not [k for k in state if k.startswith("_lerobot_matt_")]
 
 
+@pytest.mark.slow
 def test_patch_reaches_spawned_workers_that_never_import_the_plugin(
     built: Callable[..., BuildConfig], tmp_path
 ) -> None:

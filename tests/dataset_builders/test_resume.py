@@ -77,6 +77,7 @@ def _reference(make_config: Callable[..., BuildConfig]) -> BuildConfig:
     return config
 
 
+@pytest.mark.slow
 def test_kill9_mid_build_then_resume_equals_an_uninterrupted_build(
     tmp_path: Path, make_config: Callable[..., BuildConfig]
 ) -> None:
@@ -111,6 +112,7 @@ def test_kill9_mid_build_then_resume_equals_an_uninterrupted_build(
     assert_same_frames(root, _reference(make_config).root)
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_every_written_episode_and_resumes(
     tmp_path: Path, make_config: Callable[..., BuildConfig]
 ) -> None:

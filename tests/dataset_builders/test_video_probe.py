@@ -77,6 +77,7 @@ def test_has_no_video_features_reads_only_valid_metadata(tmp_path: Path) -> None
     assert not video_probe.has_no_video_features(tmp_path)
 
 
+@pytest.mark.slow
 def test_a_fresh_process_loads_our_dataset_quietly(built: Callable[..., BuildConfig], tmp_path: Path) -> None:
     root = built(episodes=1).root
     script = (
@@ -137,6 +138,7 @@ def test_lerobots_probe_warning_is_one_line_once(
     assert debug == [_LEROBOT_WARNING, _LEROBOT_WARNING]  # the full text is kept at DEBUG level
 
 
+@pytest.mark.slow
 def test_lerobots_probe_gives_the_same_answer_in_one_line(tmp_path: Path) -> None:
     script = (
         "import sys\n"

@@ -23,6 +23,7 @@ from lerobot_matt.evaluation.diagnostics import (
 from lerobot_matt.evaluation.methods import ExpertMethod
 
 
+@pytest.mark.slow
 def test_expert_retraces_its_own_recorded_episode(build_tiny_dataset: Callable[..., Path]) -> None:
     root = build_tiny_dataset(
         "t/diag",

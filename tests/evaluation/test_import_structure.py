@@ -46,6 +46,7 @@ def test_safety_does_not_import_the_registry() -> None:
     assert "lerobot_matt.evaluation.methods" not in _imported_modules(EVALUATION / "safety.py")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("module", ["lerobot_matt.evaluation.safety", "lerobot_matt.evaluation.methods"])
 def test_imports_first_in_a_fresh_interpreter(module: str) -> None:
     proc = subprocess.run(
