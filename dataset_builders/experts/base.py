@@ -55,6 +55,8 @@ class Expert(ABC):
         self._rng = np.random.default_rng(0)
         self._max_step_px = 10.0
         self._momentum = 0.0
+        self._goal_xy: np.ndarray | None = None
+        self._goal_kind = "none"
 
     def reset(self, occupancy: Any, world_params: Any, rng: np.random.Generator) -> None:
         free = np.asarray(occupancy.free, dtype=bool)
@@ -89,6 +91,7 @@ class Expert(ABC):
         self.decision_cpu_s = 0.0
         self.n_decisions = 0
         self.mode_counts = {EXPLORE: 0, TRACK: 0}
+        self._goal_xy, self._goal_kind = None, "none"
         self._reset_mode()
 
     def _reset_mode(self) -> None:  # noqa: B027 - optional hook
@@ -115,6 +118,18 @@ class Expert(ABC):
     @abstractmethod
     def _act(self, view: ExpertView) -> np.ndarray: ...
 
+    @property
+    def goal_xy(self) -> np.ndarray | None:
+        """The point [px] the last ``act`` headed for (a copy); None before the first ``act``."""
+        return None if self._goal_xy is None else self._goal_xy.copy()
+
+    @property
+    def goal_kind(self) -> str:
+        """What ``goal_xy`` is: the explorer's ``"frontier"`` / ``"revisit"`` goal or ``"none"`` (no
+        candidate: the agent's own position), ``"look"`` (turning the FoV onto a reached frontier), or
+        the tracker's ``"viewpoint"`` / ``"mean"`` / ``"hold"`` (close to the mean, nudging toward it)."""
+        return self._goal_kind
+
     def explore_action(self, view: ExpertView) -> np.ndarray:
         assert self.nav is not None and self.explorer is not None
         look = self.explorer.look_target(view)
@@ -127,17 +142,21 @@ class Expert(ABC):
             m = self._momentum
             vel = np.asarray(view.velocity, dtype=np.float64)
             step = np.clip((want - m * vel) / (1.0 - m), -self._max_step_px, self._max_step_px)
+            self._goal_xy, self._goal_kind = np.array(look, dtype=np.float64), "look"
             return self.nav.follower.safe(view.xy, vel, step)
         goal = self.explorer.goal(view)
+        self._goal_xy, self._goal_kind = np.array(goal, dtype=np.float64), self.explorer.goal_kind
         action, status = self.nav.step(view.xy, np.asarray(view.velocity), goal)
         self.explorer.notify(status)
         return action
 
     def track_action(self, view: ExpertView, slot: int, use_viewpoint: bool) -> tuple[np.ndarray, NavStatus]:
         assert self.tracker is not None
-        return self.tracker.act(
+        out = self.tracker.act(
             view.xy, np.asarray(view.velocity), np.asarray(view.mu[slot], dtype=np.float64), use_viewpoint
         )
+        self._goal_xy, self._goal_kind = self.tracker.goal_xy, self.tracker.goal_kind
+        return out
 
     @property
     def rrt_query_ms(self) -> list[float]:

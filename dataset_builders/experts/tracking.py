@@ -45,11 +45,14 @@ class Tracker:
         self._vp: np.ndarray | None = None
         self._vp_mu: np.ndarray | None = None
         self.holding = False
+        self.goal_xy: np.ndarray | None = None  # what the last act headed for, and its kind
+        self.goal_kind = "none"
 
     def reset(self) -> None:
         self._vp = None
         self._vp_mu = None
         self.holding = False
+        self.goal_xy, self.goal_kind = None, "none"
 
     def act(
         self, xy: np.ndarray, velocity: np.ndarray, mu: np.ndarray, use_viewpoint: bool
@@ -60,12 +63,13 @@ class Tracker:
         d = float(np.hypot(*(mu - xy)))
         if d <= p.hold_radius_px and g.line_of_sight(xy, mu):
             self.holding = True
+            self.goal_xy, self.goal_kind = mu, "hold"
             self.nav.clear()
             direction = (mu - xy) / max(d, 1e-9)
             speed = min(self.nav.params.follower.max_step, max(p.nudge_px, 0.5 * (d - p.standoff_px)))
             return self.nav.follower.safe(xy, velocity, direction * speed), NavStatus()
         self.holding = False
-        goal = mu
+        goal, kind = mu, "mean"
         if use_viewpoint:
             if self._vp is None or self._vp_mu is None or float(np.hypot(*(mu - self._vp_mu))) > 10.0:
                 comp = g.component(0, xy)
@@ -75,5 +79,6 @@ class Tracker:
                 self._vp = viewpoint(g, mu, xy, p, comp)
                 self._vp_mu = mu.copy()
             if self._vp is not None:
-                goal = self._vp
+                goal, kind = self._vp, "viewpoint"
+        self.goal_xy, self.goal_kind = goal.copy(), kind
         return self.nav.step(xy, velocity, goal)

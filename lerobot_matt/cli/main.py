@@ -25,6 +25,8 @@ _SUBCOMMANDS: tuple[tuple[str, str], ...] = (
     ("lerobot_matt.cli.edit_dataset", "top"),
     ("lerobot_matt.cli.view", "top"),
     ("lerobot_matt.cli.info", "top"),
+    ("lerobot_matt.cli.info_gap", "top"),
+    ("lerobot_matt.cli.plot_explored", "top"),
     ("lerobot_matt.cli.perf_env", "perf"),
     ("lerobot_matt.cli.perf_experts", "perf"),
     ("lerobot_matt.cli.perf_build", "perf"),

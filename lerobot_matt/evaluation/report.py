@@ -1,5 +1,5 @@
 """From the episodes of a run (or of several merged runs) to every output file: the per-method
-summaries, results.md / .csv / episodes.csv / results.json, the archive and the two figures.
+summaries, results.md / .csv / episodes.csv / results.json, the archive and the figures.
 
 One function for ``lerobot-matt evaluate`` and ``lerobot-matt merge-results``, so a merge of runs gives
 exactly the files a single run over the same episodes gives."""
@@ -13,6 +13,7 @@ from typing import Any, cast
 from lerobot_matt.evaluation.archive import save_archive
 from lerobot_matt.evaluation.env_factory import make_eval_env
 from lerobot_matt.evaluation.episode_metrics import EpisodeResult
+from lerobot_matt.evaluation.explored_curves import write_run_explored_curves
 from lerobot_matt.evaluation.method_summary import MethodSummary, summarize_method
 from lerobot_matt.evaluation.writers import write_results
 
@@ -39,6 +40,7 @@ def write_report(
         files["trajectory_plot"] = plot_trajectories(
             plotted, cast(Any, env.unwrapped).occupancy, out_dir / "trajectories.png"
         )
+        files |= write_run_explored_curves(out_dir, methods, results, dict(meta), env.unwrapped)
     finally:
         env.close()
     return summaries, files

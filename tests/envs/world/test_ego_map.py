@@ -1,11 +1,13 @@
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numpy as np
 import pytest
 
 from lerobot_matt.envs.world import WorldParams, build_ego_map, reset_world, step_world, visit_scale
+from lerobot_matt.envs.world.ego_map import ego_cell, in_ego_crop
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -96,3 +98,42 @@ def test_heading_points_to_plus_column(make_box_map) -> None:
         # The FoV channel lies right of the centre (ahead of the agent).
         cols = np.nonzero(ego[3])[1]
         assert cols.min() >= 63
+
+
+def test_ego_map_bytes_are_pinned(make_box_map) -> None:
+    """The ego map of fixed states, byte for byte (sha256 taken before the ego geometry was factored
+    out for ``ego_cell``): the refactoring changed no bit."""
+    occ = make_box_map(width=400, height=300, walls=((250, 0, 260, 200), (60, 220, 140, 240)))
+    params = WorldParams()
+    digest = hashlib.sha256()
+    for th in (0.0, 0.4, math.pi / 2, -2.5, math.pi - 1e-3, 3.0):
+        state = reset_world(occ, params, 1, robot_xy=(200.0, 120.0), robot_th=th, num_targets=0)
+        rng = np.random.default_rng(3)
+        for _ in range(12):
+            step_world(state, rng.uniform(-6, 6, 2), occ, params)
+        digest.update(build_ego_map(state, occ, params.ego).tobytes())
+    assert digest.hexdigest() == "9f3879d3aa355d85416da2dc718da45ebf822c52ecddef4625d6d9bdda9d6382"
+
+
+@pytest.mark.parametrize("th", [0.0, 0.7, math.pi / 2, -2.2, math.pi])
+def test_ego_cell_is_the_cell_that_samples_the_point(make_box_map, th: float) -> None:
+    """Light one known world cell at a time: the ego cell that shows it is ``ego_cell`` of that point
+    (the cell whose block holds it), and a shown point is ``in_ego_crop``."""
+    occ = make_box_map(width=600, height=600)
+    params = WorldParams()
+    state = reset_world(occ, params, 0, robot_xy=(300.0, 290.0), robot_th=th, num_targets=0)
+    p = state.pad
+    rng = np.random.default_rng(round(100 * abs(th)))
+    shown = 0
+    for gx, gy in rng.integers(120, 480, size=(80, 2)):
+        state.known_padded[:] = False
+        state.known_padded[gy + p, gx + p] = True
+        lit = np.argwhere(build_ego_map(state, occ, params.ego)[0] == 1.0)
+        goal = np.array([gx, gy], dtype=np.float64)
+        inside = bool(in_ego_crop(state.pose, goal, params.ego))
+        assert lit.shape[0] <= 1
+        if lit.shape[0]:
+            shown += 1
+            assert inside
+            np.testing.assert_array_equal(ego_cell(state.pose, goal, params.ego), lit[0])
+    assert shown >= 5
