@@ -1,7 +1,7 @@
 """``DatasetEpisode``: one finished episode as stacked feature arrays, made in a worker process.
 
 The worker also computes the per-episode statistics of the user features, so the single writer
-process does not spend its time on them (``fast_write.py``): LeRobot's own ``compute_episode_stats``
+process does not spend its time on them (``compat/fast_write.py``): LeRobot's own ``compute_episode_stats``
 for every key except the ego map. For the ego map LeRobot would pool 65,536 values per frame over the
 last axis into 128 meaningless "per-column" statistics at 3-4 ms per frame; we store exact per-channel
 statistics instead, shape (4, 1, 1) like LeRobot's image statistics and in the decoded [0, 1] units,

@@ -24,7 +24,7 @@ import pyarrow.parquet as pq
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_matt.dataset_builders.card import write_card
-from lerobot_matt.dataset_builders.edited_stats import data_files
+from lerobot_matt.dataset_builders.norm_stats import data_files
 from lerobot_matt.dataset_builders.provenance import (
     BUILD_META,
     EPISODES_META,

@@ -1,11 +1,14 @@
-"""Push a built dataset with LeRobot's ``push_to_hub`` and pull it back, with clear errors offline."""
+"""Push a built dataset with LeRobot's ``push_to_hub``, pull it back, and download the shards of a
+``--shard`` build for the merge, with clear errors offline."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import httpx
+import huggingface_hub
 from huggingface_hub.errors import HfHubHTTPError, LocalEntryNotFoundError, OfflineModeIsEnabled
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -58,3 +61,24 @@ def pull_dataset(repo_id: str, root: Path | None = None, **kwargs: Any) -> LeRob
             f"dataset {repo_id} is not available locally ({where}) and the Hugging Face Hub cannot be "
             f"reached ({type(exc).__name__}); build it with `lerobot-matt build-dataset` or go online"
         ) from exc
+
+
+def fetch_shards(repo_ids: Sequence[str], download_dir: Path) -> list[Path]:
+    """``snapshot_download`` every shard repository (each machine pushed its own) into
+    ``download_dir/<owner>/<name>``.
+
+    The whole repository is fetched (not only what ``LeRobotDataset`` reads), because the merge needs
+    ``meta/matt_build.json`` and ``meta/matt_episodes.jsonl`` too.
+    """
+    roots = []
+    for repo_id in repo_ids:
+        target = Path(download_dir) / repo_id
+        try:
+            huggingface_hub.snapshot_download(repo_id, repo_type="dataset", local_dir=target)
+        except _UNREACHABLE as exc:
+            raise HubUnavailableError(
+                f"cannot download shard {repo_id} from the Hugging Face Hub ({type(exc).__name__}); "
+                "unset HF_HUB_OFFLINE and log in, or copy the shard folders and pass --shards"
+            ) from exc
+        roots.append(target)
+    return roots

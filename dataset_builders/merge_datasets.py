@@ -32,11 +32,11 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.datasets.utils import EPISODES_DIR
 from lerobot.utils.utils import unflatten_dict
 
-from lerobot_matt.dataset_builders import pandas_array_fix
+from lerobot_matt.compat import pandas_array_fix
+from lerobot_matt.compat.episode_meta_locations import fix_episode_meta_locations
 from lerobot_matt.dataset_builders.build_totals import build_totals
 from lerobot_matt.dataset_builders.card import write_card
 from lerobot_matt.dataset_builders.config import BuildConfig
-from lerobot_matt.dataset_builders.episode_meta_locations import fix_episode_meta_locations
 from lerobot_matt.dataset_builders.norm_stats import fix_stats
 from lerobot_matt.dataset_builders.provenance import (
     BUILD_META,
@@ -230,7 +230,7 @@ def merge_shards(roots: Sequence[Path], repo_id: str, out: Path) -> MergeSummary
         raise MergeError("the shards' episodes do not cover the plan 0 .. E-1 once each in order")
     try:
         # LeRobot's aggregation round-trips the data through pandas, which our Array2D/3D columns
-        # need fixed for (pandas_array_fix, shared with `lerobot-matt edit-dataset`).
+        # need fixed for (compat.pandas_array_fix, shared with `lerobot-matt edit-dataset`).
         pandas_array_fix.apply()
         aggregate_datasets(
             repo_ids=[i.meta["build_config"]["repo_id"] for i in infos],

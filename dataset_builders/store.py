@@ -32,11 +32,11 @@ from typing import Any
 
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from lerobot_matt.compat.fast_write import fast_save_episode
 from lerobot_matt.dataset_builders.build_totals import build_totals
 from lerobot_matt.dataset_builders.card import write_card
 from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.dataset_episode import DatasetEpisode
-from lerobot_matt.dataset_builders.fast_write import fast_save_episode
 from lerobot_matt.dataset_builders.features import FPS
 from lerobot_matt.dataset_builders.journal import prune_journal
 from lerobot_matt.dataset_builders.norm_stats import fix_stats

@@ -1,4 +1,5 @@
-"""One place that registers the gym env, the LeRobot env config and the LeRobot policies."""
+"""One place that registers the gym env, the LeRobot env config and the LeRobot policies, and installs
+the patches of ``lerobot_matt.compat``."""
 
 GYM_ID = "lerobot_matt/Tracking-v0"
 
@@ -11,15 +12,17 @@ def register_gym() -> None:
 
 
 def register_all() -> None:
-    """Register the gym env, then import the modules whose import registers a LeRobot config.
+    """Register the gym env, import the modules whose import registers a LeRobot config, and install the
+    patches of ``lerobot_matt.compat``.
 
     Every module is part of the package: one that is missing or fails to import is an error.
     """
+    from lerobot_matt import compat
+
     register_gym()
-    # Each import registers a draccus choice (env config, policy configs) or patches LeRobot or torch.
-    import lerobot_matt.dataset_builders.loader_patch
-    import lerobot_matt.dataset_builders.video_probe
+    # Each import registers a draccus choice (env config, policy configs).
     import lerobot_matt.envs.lerobot_config
-    import lerobot_matt.gloo_teardown
     import lerobot_matt.policies.matt_bc.configuration_matt_bc
     import lerobot_matt.policies.matt_diff.configuration_matt_diff  # noqa: F401
+
+    compat.install()

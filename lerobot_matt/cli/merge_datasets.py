@@ -34,9 +34,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from lerobot_matt.cli.hub_push import push_or_report
-    from lerobot_matt.dataset_builders.hub import HubUnavailableError
+    from lerobot_matt.dataset_builders.hub import HubUnavailableError, fetch_shards
     from lerobot_matt.dataset_builders.merge_datasets import MergeError, merge_shards
-    from lerobot_matt.dataset_builders.shard_hub import fetch_shards
 
     logging.basicConfig(level=logging.WARNING)
     try:

@@ -37,7 +37,7 @@ def measure(
     import torch
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from lerobot_matt.dataset_builders import loader_patch
+    from lerobot_matt.compat import loader_patch
     from lerobot_matt.dataset_builders.sampling import training_delta_timestamps
 
     torch.set_num_threads(1)

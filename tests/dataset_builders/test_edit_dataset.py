@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 import torch
 
-from lerobot_matt.dataset_builders import loader_patch
+from lerobot_matt.compat import loader_patch
 from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.edit_dataset import edit_dataset
-from lerobot_matt.dataset_builders.edited_stats import dataset_ego_map_stats
 from lerobot_matt.dataset_builders.features import OBS_EGO_MAP, OBS_TARGET_MASK
+from lerobot_matt.dataset_builders.norm_stats import dataset_ego_map_stats
 from lerobot_matt.dataset_builders.provenance import BUILD_META, EPISODES_META, read_jsonl
 from lerobot_matt.dataset_builders.sampling import training_delta_timestamps
 from lerobot_matt.policies.matt_diff.configuration_matt_diff import MattDiffConfig

@@ -9,12 +9,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from lerobot_matt.dataset_builders.config import BuildConfig
-from lerobot_matt.dataset_builders.episode_meta_locations import (
+from lerobot_matt.compat.episode_meta_locations import (
     CHUNK_COLUMN,
     FILE_COLUMN,
     fix_episode_meta_locations,
 )
+from lerobot_matt.dataset_builders.config import BuildConfig
 
 from .conftest import load
 

@@ -6,8 +6,8 @@ import pyarrow.parquet as pq
 from lerobot.datasets.compute_stats import aggregate_stats
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from lerobot_matt.compat.fast_write import fast_save_episode
 from lerobot_matt.dataset_builders.dataset_episode import DatasetEpisode, ego_map_stats, with_stats
-from lerobot_matt.dataset_builders.fast_write import fast_save_episode
 from lerobot_matt.dataset_builders.features import OBS_EGO_MAP, dataset_features, decode_ego_map_np
 from lerobot_matt.dataset_builders.plan import EpisodeSpec
 from lerobot_matt.dataset_builders.synthetic import synthetic_episode

@@ -6,7 +6,7 @@ from lerobot.datasets.dataset_reader import DatasetReader
 from lerobot.utils.constants import ACTION
 
 import lerobot_matt  # noqa: F401  (importing the plugin must activate the patch)
-from lerobot_matt.dataset_builders import loader_patch
+from lerobot_matt.compat import loader_patch
 from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.features import OBS_EGO_MAP, OBS_TARGET_MASK, OBS_TARGETS
 from lerobot_matt.dataset_builders.sampling import training_delta_timestamps
@@ -40,7 +40,7 @@ def _assert_identical(a: dict, b: dict) -> None:
 
 
 def test_patch_is_active_after_importing_the_plugin() -> None:
-    assert loader_patch.is_active()
+    assert loader_patch.is_installed()
     assert DatasetReader._query_hf_dataset is loader_patch.fast_query_hf_dataset
 
 

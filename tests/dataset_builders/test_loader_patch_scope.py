@@ -17,7 +17,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 import lerobot_matt  # noqa: F401  (importing the plugin installs the patch)
-from lerobot_matt.dataset_builders import loader_patch
+from lerobot_matt.compat import loader_patch
 from lerobot_matt.dataset_builders.config import BuildConfig
 from lerobot_matt.dataset_builders.sampling import training_delta_timestamps
 
@@ -196,8 +196,8 @@ from lerobot.datasets.dataset_reader import DatasetReader as R
 names = ("_query_hf_dataset", "get_item", "__reduce_ex__")
 before = {n: vars(R).get(n) for n in names}
 import lerobot_matt
-from lerobot_matt.dataset_builders import loader_patch as lp
-assert "lerobot_matt.dataset_builders.loader_patch" in sys.modules
+from lerobot_matt.compat import loader_patch as lp
+assert "lerobot_matt.compat.loader_patch" in sys.modules
 after = {n: vars(R).get(n) for n in names}
 print("UNTOUCHED", all(before[n] is after[n] for n in names), lp.is_installed(),
       lp._ORIGINAL_QUERY is before["_query_hf_dataset"], lp._ORIGINAL_GET_ITEM is before["get_item"])

@@ -8,7 +8,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from lerobot_matt.dataset_builders import pandas_array_fix
+from lerobot_matt.compat import pandas_array_fix
 
 
 def _frame(tmp_path: Path, n: int, name: str) -> pd.DataFrame:

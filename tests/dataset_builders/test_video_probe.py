@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_matt.dataset_builders import video_probe
+from lerobot_matt.compat import video_probe
 from lerobot_matt.dataset_builders.config import BuildConfig
 
 from .conftest import REPO_ID
@@ -40,7 +40,7 @@ def init_calls(monkeypatch: pytest.MonkeyPatch) -> list[dict[str, Any]]:
 
 
 def test_the_wrapper_is_installed_by_importing_the_plugin() -> None:
-    assert video_probe.is_active()
+    assert video_probe.is_installed()
 
 
 def test_no_video_features_names_the_backend(

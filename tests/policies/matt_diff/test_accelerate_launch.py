@@ -3,7 +3,7 @@
 Each of the two training processes reports at exit (through a ``sitecustomize`` on ``PYTHONPATH``)
 whether ``matt_diff`` was registered and the loader patch active in it; the checkpoint must be written
 once, record 2 processes, load, and select actions. The launch runs once: a rank that stalls at exit
-(the gloo teardown deadlock that ``lerobot_matt/gloo_teardown.py`` prevents) fails the test after the
+(the gloo teardown deadlock that ``lerobot_matt/compat/gloo_teardown.py`` prevents) fails the test after the
 timeout, with every process's Python stacks in the output.
 """
 
@@ -42,10 +42,10 @@ def _report():
     if "lerobot-train" not in " ".join(sys.argv) or "RANK" not in os.environ:
         return
     from lerobot.configs.policies import PreTrainedConfig
-    patch = sys.modules.get("lerobot_matt.dataset_builders.loader_patch")
+    patch = sys.modules.get("lerobot_matt.compat.loader_patch")
     print(
         f"PROBE rank={os.environ.get('RANK')} known={'matt_diff' in PreTrainedConfig.get_known_choices()} "
-        f"patch={bool(patch and patch.is_active())}",
+        f"patch={bool(patch and patch.is_installed())}",
         flush=True,
     )
 

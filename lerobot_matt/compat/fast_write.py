@@ -1,17 +1,27 @@
 """Scoped speed-ups of LeRobot's ``save_episode`` for the builder's single writer process.
 
-Measured on a 200-frame episode (docs/benchmarks.md, "Build throughput"): 1.3 s in ``save_episode``,
-of which ``embed_images`` (a per-row ``datasets.map`` that is a no-op without image features) took
-0.53 s, the episode statistics 0.35 s and the ``datasets`` fingerprint (hashing the whole in-memory
-episode table) 0.2 s. Inside :func:`fast_save_episode` only:
+What it changes: for the duration of one :func:`fast_save_episode` call only (nothing stays patched),
+``lerobot.datasets.dataset_writer.compute_episode_stats`` and ``.embed_images``, and
+``datasets.arrow_dataset.generate_fingerprint``. Written against lerobot 0.6.1 and datasets 4.8.5.
+
+Why: measured on a 200-frame episode (docs/benchmarks.md, "Build throughput"): 1.3 s in
+``save_episode``, of which ``embed_images`` (a per-row ``datasets.map`` that is a no-op without image
+features) took 0.53 s, the episode statistics 0.35 s and the ``datasets`` fingerprint (hashing the whole
+in-memory episode table) 0.2 s. Inside :func:`fast_save_episode`:
 
 * ``embed_images`` is skipped when the dataset has no image/video feature (it would change nothing);
-* the statistics of the user features come from the worker (``episode.with_stats``); LeRobot still
-  computes the bookkeeping columns (index, timestamp, ...) itself;
+* the statistics of the user features come from the worker (``dataset_episode.with_stats``); LeRobot
+  still computes the bookkeeping columns (index, timestamp, ...) itself. Besides the time, LeRobot's own
+  rule gives the ego map per-column statistics where the policies need per-channel ones;
 * the in-memory episode table gets a random fingerprint (what ``datasets`` does with caching off).
 
 Data files are identical to an unpatched ``save_episode``; the statistics too, except the ego map's,
 which are per channel by design (tests/dataset_builders/test_fast_write.py).
+
+Waits for: no upstream issue found for any of the three; filed-as: none. Delete a bypass when upstream
+no longer does the work it skips (``embed_images`` maps rows of a dataset without images, ``from_dict``
+hashes the table, ``compute_episode_stats`` reduces a (C, H, W) array feature over its last axis only),
+the module when all three are gone: ``tests/compat/test_fast_write_expiry.py`` checks each.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``lerobot_matt.gloo_teardown``: destroy_process_group waits for parked gloo worker threads first.
+"""``lerobot_matt.compat.gloo_teardown``: destroy_process_group waits for parked gloo worker threads first.
 
 The deadlock it prevents is a race (``tests/policies/matt_diff/test_accelerate_launch.py`` is its end-to-end
 check); here: the wrapper is in place under both names and runs the wait before torch's function, the
@@ -16,7 +16,7 @@ import pytest
 import torch.distributed as dist
 from torch.distributed import distributed_c10d
 
-from lerobot_matt import gloo_teardown
+from lerobot_matt.compat import gloo_teardown
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
 
@@ -32,7 +32,7 @@ def test_both_names_are_wrapped_and_the_wait_comes_before_torch(monkeypatch: pyt
         with pytest.raises(AssertionError, match="Process group cannot be None"):
             destroy()
         assert calls == ["wait"]
-    gloo_teardown.install()  # idempotent: no wrapper around the wrapper
+    gloo_teardown.apply()  # idempotent: no wrapper around the wrapper
     inner = dist.destroy_process_group.__wrapped__  # type: ignore[attr-defined]
     assert inner is distributed_c10d.destroy_process_group.__wrapped__  # type: ignore[attr-defined]
     assert inner.__module__ == "torch.distributed.distributed_c10d"  # torch's own function inside

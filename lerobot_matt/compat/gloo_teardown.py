@@ -1,5 +1,9 @@
 """Let a gloo process group's worker threads go idle before it is destroyed, so that the exit cannot deadlock.
 
+What it changes: ``torch.distributed.destroy_process_group`` and
+``torch.distributed.distributed_c10d.destroy_process_group`` are wrapped. Written against torch 2.11.0
+(accelerate 1.16, lerobot 0.6.1).
+
 The deadlock (PyTorch 2.11, c10d ``ProcessGroupGloo``; seen at the end of ``accelerate launch --multi_gpu``
 CPU runs of ``lerobot-train``, about once in 10-20 runs on a loaded 2-core machine): the last collective
 of a run is the barrier before ``destroy_process_group``. A gloo worker thread (``pt_gloo_runloop``)
@@ -14,13 +18,22 @@ exits; torch's elastic agent waits for it forever. Whether the worker gets the G
 of a few milliseconds (the GIL switch interval against the main thread's path to the destructor),
 which is why it shows up only now and then, and more on a busy machine.
 
-The workaround: :func:`install` (run when ``lerobot_matt`` is imported, as every ``lerobot-train``
-process does through LeRobot's plugin discovery) wraps ``torch.distributed.destroy_process_group`` so
-that, before destroying anything, it waits with the GIL released until every gloo worker thread of
-this process is parked (asleep, with no context switch over :data:`QUIET_S`); a worker that still
-owes a GIL-needing release then gets the GIL at once and finishes. The wait is bounded
-(:data:`MAX_WAIT_S`), needs Linux's ``/proc`` (elsewhere it returns at once) and costs one
-:data:`QUIET_S` interval in a process that has gloo threads, nothing in one that has none.
+The workaround: :func:`apply` (run by ``lerobot_matt.compat.install()`` when ``lerobot_matt`` is
+imported, as every ``lerobot-train`` process does through LeRobot's plugin discovery) wraps
+``torch.distributed.destroy_process_group`` so that, before destroying anything, it waits with the GIL
+released until every gloo worker thread of this process is parked (asleep, with no context switch over
+:data:`QUIET_S`); a worker that still owes a GIL-needing release then gets the GIL at once and finishes.
+The wait is bounded (:data:`MAX_WAIT_S`), needs Linux's ``/proc`` (elsewhere it returns at once) and
+costs one :data:`QUIET_S` interval in a process that has gloo threads, nothing in one that has none.
+
+Waits for: pytorch/pytorch#56297 (open since 2021: destructors of pybind-bound classes that block, named
+``~ProcessGroupGloo`` joining its threads with the GIL held, can deadlock); pytorch/pytorch#154976
+(release the GIL in the Python ``ProcessGroup`` binding's destructor) is about the Python object, while
+the stalls here come from DDP's C++ ``Reducer`` dropping the last reference. Delete this module when a
+torch release no longer stalls: ``tests/compat/test_gloo_teardown_expiry.py`` is a structural check (the
+race could not be decided from Python): it fails on a torch release other than the one the deadlock was
+seen with, or when DDP no longer holds the group in its C++ ``Reducer``, and says how to re-check
+(``tests/policies/matt_diff/test_accelerate_launch.py`` without this wrapper).
 """
 
 from __future__ import annotations
@@ -104,7 +117,7 @@ def _waiting(destroy: Callable[..., Any]) -> Callable[..., Any]:
     return destroy_process_group
 
 
-def install() -> bool:
+def apply() -> bool:
     """Wrap ``destroy_process_group`` in ``torch.distributed`` and its ``distributed_c10d`` (idempotent).
 
     Returns whether it is installed (False where torch has no distributed support)."""
@@ -122,10 +135,21 @@ def install() -> bool:
     return True
 
 
+def remove() -> None:
+    """Put torch's own ``destroy_process_group`` back under both names (idempotent)."""
+    import torch.distributed as dist
+
+    if not dist.is_available():
+        return
+    from torch.distributed import distributed_c10d
+
+    for module in (dist, distributed_c10d):
+        current = getattr(module, _DESTROY)
+        if getattr(current, _WRAPPED_FLAG, False):
+            setattr(module, _DESTROY, current.__wrapped__)
+
+
 def is_installed() -> bool:
     import torch.distributed as dist
 
     return dist.is_available() and bool(getattr(getattr(dist, _DESTROY), _WRAPPED_FLAG, False))
-
-
-install()

@@ -1,17 +1,29 @@
-"""Fast delta-timestamp queries for LeRobot 0.6.1, bit-identical to LeRobot's own results.
+"""Fast delta-timestamp queries on this project's datasets, bit-identical to LeRobot's own results.
 
-LeRobot 0.6.1 answers every delta-timestamp key with ``hf_dataset[key][rows]``. Because the dataset
-carries a custom transform, ``datasets`` >= 4.4 decodes the *whole row* (all columns, the ego map
-included) through Python lists for every key (upstream issues #2895, #2549, #2315; fixed upstream by
-PR #4314, which is not in 0.6.1). A training sample with 6 observation steps on 4 observation keys and
-16 action steps therefore decodes the 64 KiB ego map about 40 times.
+What it changes: ``DatasetReader._query_hf_dataset``, ``DatasetReader.get_item`` and
+``DatasetReader.__reduce_ex__`` (``lerobot.datasets.dataset_reader``), for readers of this project's
+datasets only. Written against lerobot 0.6.1 with datasets 4.8.5 and torch 2.11.
 
-This module replaces ``DatasetReader._query_hf_dataset`` with a version that reads only the requested
-column from the underlying Arrow table and converts it with numpy. The dtypes are the ones
-``hf_transform_to_torch`` produces (``torch.tensor`` of Python scalars): floating columns become
-``torch.get_default_dtype()``, integer columns int64, boolean columns bool. Anything the fast path does
-not understand (nulls, strings, an index mapping left by ``Dataset.select``) goes to LeRobot's original
-method, so the patch can only change speed, never values.
+Why: LeRobot 0.6.1 answers every delta-timestamp key with ``hf_dataset[key][rows]``. Because the dataset
+carries a custom transform (``hf_transform_to_torch``), ``datasets`` >= 4.4 decodes the *whole row* (all
+columns, the ego map included) through Python lists for every key, and ``get_item`` decodes the base row
+in full before the delta query overwrites those keys. A training sample with 6 observation steps on 4
+observation keys and 16 action steps therefore decodes the 64 KiB ego map about 40 times. A pure speed-up:
+values, dtypes and key order are LeRobot's.
+
+How: the delta query reads only the requested column from the underlying Arrow table and converts it
+with numpy. The dtypes are the ones ``hf_transform_to_torch`` produces (``torch.tensor`` of Python
+scalars): floating columns become ``torch.get_default_dtype()``, integer columns int64, boolean columns
+bool. Anything the fast path does not understand (nulls, strings, an index mapping left by
+``Dataset.select``) goes to LeRobot's original method. ``get_item`` runs LeRobot's own code on a view whose
+base row skips the delta keys. Pickling a project reader goes through :func:`_rebuild_reader`, so a
+spawned DataLoader worker (which never imports the plugin) installs the patch before it reads a sample.
+
+Waits for: huggingface/lerobot#2895 (the ~40x ``_query_hf_dataset`` regression; also #2315, #2549,
+#4392), fixed on LeRobot's main branch by huggingface/lerobot#4314 (per-key ``select_columns`` views),
+merged after 0.6.1; the base-row decode in ``get_item``: no upstream issue found; filed-as: none.
+Delete this module when the pinned LeRobot contains #4314 and ``get_item`` no longer decodes the delta
+keys of the base row: ``tests/compat/test_loader_patch_expiry.py`` fails then, one test per half.
 
 Scope: the fast path only runs for this project's datasets, recognised by the ego-map feature
 ``observation.ego_map`` in the dataset's ``meta/info.json`` (every lerobot-matt build has it, and it
@@ -19,13 +31,12 @@ is kept by merges, edits and Hub uploads, unlike files outside LeRobot's layout)
 the patched methods (the delta query, ``get_item`` and pickling) call LeRobot's saved originals straight
 away, so other policies' training is unchanged.
 
-Opt-out: the patch is installed when this module is imported, which ``lerobot_matt`` does at import
-time through ``lerobot_matt._registration`` (``lerobot-train`` imports the plugin before it builds the
-dataset). The environment variable ``LEROBOT_MATT_LOADER_PATCH`` is read at that moment: unset, empty,
-``1``, ``on``, ``true`` or ``yes`` (the default: on) install it; ``0``, ``off``, ``false`` or ``no``
-(any case) leave LeRobot's ``DatasetReader`` untouched; any other value raises ``ValueError``.
-:func:`is_installed` tells whether it is installed; :func:`apply` and :func:`remove` switch it
-explicitly, whatever the variable says.
+Opt-out: :func:`install_from_env` (called by ``lerobot_matt.compat.install()`` when ``lerobot_matt`` is
+imported; ``lerobot-train`` imports the plugin before it builds the dataset) reads the environment
+variable ``LEROBOT_MATT_LOADER_PATCH``: unset, empty, ``1``, ``on``, ``true`` or ``yes`` (the default: on)
+install the patch; ``0``, ``off``, ``false`` or ``no`` (any case) leave LeRobot's ``DatasetReader``
+untouched; any other value raises ``ValueError``. :func:`is_installed` tells whether it is installed;
+:func:`apply` and :func:`remove` switch it explicitly, whatever the variable says.
 """
 
 from __future__ import annotations
@@ -298,7 +309,7 @@ def apply() -> None:
 
 
 def remove() -> None:
-    """Restore LeRobot's original query (used by the equivalence test and the benchmark)."""
+    """Restore LeRobot's original methods (the equivalence and expiry tests, the loader benchmark)."""
     DatasetReader._query_hf_dataset = _ORIGINAL_QUERY  # type: ignore[method-assign]
     DatasetReader.get_item = _ORIGINAL_GET_ITEM  # type: ignore[method-assign]
     if "__reduce_ex__" in vars(DatasetReader):
@@ -310,17 +321,11 @@ def is_installed() -> bool:
     return bool(getattr(DatasetReader._query_hf_dataset, _PATCH_FLAG, False))
 
 
-is_active = is_installed  # older name, kept for callers
-
-
 def install_from_env() -> bool:
-    """What importing this module does: install the patch unless ``LEROBOT_MATT_LOADER_PATCH`` turns it
-    off (``ValueError`` for an unknown value). Returns whether it is installed."""
+    """Install the patch unless ``LEROBOT_MATT_LOADER_PATCH`` turns it off (``ValueError`` for an unknown
+    value, before anything changes). Returns whether it is installed."""
     if enabled_by_env():
         apply()
     else:
         logger.debug("%s is off: LeRobot's DatasetReader is left unpatched", ENV_VAR)
     return is_installed()
-
-
-install_from_env()

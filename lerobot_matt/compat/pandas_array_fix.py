@@ -1,28 +1,37 @@
-"""Row selection on pandas frames that hold ``datasets`` Array2D/Array3D columns (process-local fix).
+"""Row selection, concatenation and Arrow conversion of pandas columns that hold ``datasets`` ArrayXD data.
 
-LeRobot's dataset tools (``lerobot-edit-dataset``: delete_episodes, split, merge, recompute_stats) read
-each data file with ``pd.read_parquet`` and select rows with ``df[mask]``. Once ``datasets`` is imported,
-our ``observation.targets`` (Array2D float32) and ``observation.ego_map`` (Array3D uint8) columns become
-``PandasArrayExtensionArray`` columns, and ``datasets`` 4.8.5 has two bugs there:
+What it changes: ``datasets.features.features.PandasArrayExtensionDtype._metadata`` and
+``PandasArrayExtensionArray.take`` / ``._concat_same_type`` / ``.__arrow_array__``, in the current process
+only; nothing is written to disk. Written against datasets 4.8.5 with pandas 2.3.3 and pyarrow 26.0.1
+(lerobot 0.6.1). Not installed at import: :func:`apply` is called by ``lerobot-matt edit-dataset``
+(``dataset_builders/edit_dataset.py``) and ``lerobot-matt merge-datasets``
+(``dataset_builders/merge_datasets.py``) just before they run LeRobot's dataset tools.
+
+Why: LeRobot's dataset tools (``lerobot-edit-dataset``: delete_episodes, split, merge, recompute_stats;
+``aggregate_datasets``) read each data file with ``pd.read_parquet`` and select rows with ``df[mask]``.
+Once ``datasets`` is imported, our ``observation.targets`` (Array2D float32) and ``observation.ego_map``
+(Array3D uint8) columns become ``PandasArrayExtensionArray`` columns, and ``datasets`` has four bugs there:
 
 * ``PandasArrayExtensionDtype._metadata`` is the string ``"value_type"`` instead of a tuple, so every dtype
   comparison pandas makes while taking rows raises ``AttributeError: ... no attribute 'v'``
-  (huggingface/datasets#8375, fix PRs #8376 / #8464 not released);
+  (huggingface/datasets#8375; fix PRs #8376, #8377, #8464, none released);
 * ``PandasArrayExtensionArray.take(allow_fill=True)`` converts pandas' NaN fill value to the column's
   dtype even when nothing is filled, which fails for integer columns with
-  ``ValueError: cannot convert float NaN to integer`` (huggingface/lerobot#2302, noted in the review of
-  datasets#8376).
+  ``ValueError: cannot convert float NaN to integer`` (huggingface/datasets#8465, fix PRs #8418 / #8486
+  not released; seen from LeRobot as huggingface/lerobot#2302);
+* ``pd.concat`` (merge): ``_concat_same_type`` stacks the pieces only when their *whole* shapes agree, so
+  two data files of different lengths become a 2-row object array (``ValueError: Shape of passed values
+  is (2, 12), indices imply (80, 12)``): no upstream issue found; filed-as: none;
+* ``pa.Table.from_pandas`` cannot convert the column (``ArrowTypeError: Did not pass numpy.dtype
+  object``): the array has no ``__arrow_array__``: no upstream issue found; filed-as: none.
 
-``merge`` also concatenates such frames (``pd.concat``): ``PandasArrayExtensionArray._concat_same_type``
-stacks the pieces only when their *whole* shapes agree, so two data files of different lengths become a
-2-row object array (``ValueError: Shape of passed values is (2, 12), indices imply (80, 12)``). And it
-writes the frame back with ``pa.Table.from_pandas``, which cannot convert the column
-(``ArrowTypeError: Did not pass numpy.dtype object``): the array has no ``__arrow_array__``.
+How: ``take`` keeps the original semantics (rows copied unchanged, ``-1`` indices filled only where pandas
+asks for a fill), and the Arrow conversion gives back the ``datasets`` extension type the column was read
+from, so a data file round-trips with the same schema.
 
-:func:`apply` repairs all three in the current process; nothing is written to disk. ``take`` keeps the
-original semantics (rows copied unchanged, ``-1`` indices filled only where pandas asks for a fill), and
-the Arrow conversion gives back the ``datasets`` extension type the column was read from, so a data file
-round-trips with the same schema.
+Delete each repair when the pinned ``datasets`` release has its fix, the module when all four are in:
+``tests/compat/test_pandas_array_fix_expiry.py`` runs ``datasets``' own methods on the four cases and fails,
+naming the one, once it works.
 """
 
 from __future__ import annotations
@@ -111,9 +120,16 @@ def _arrow_array(self: PandasArrayExtensionArray, type: pa.DataType | None = Non
     return pa.ExtensionArray.from_storage(ext, storage.cast(ext.storage_type))
 
 
+# What apply() replaces, saved so that remove() (the expiry tests) can put datasets' own code back.
+_ORIGINALS: dict[str, Any] = {
+    "metadata": PandasArrayExtensionDtype._metadata,
+    **{name: vars(PandasArrayExtensionArray)[name] for name in ("take", "_concat_same_type")},
+}
+
+
 def apply() -> None:
-    """Install both fixes (idempotent)."""
-    if getattr(PandasArrayExtensionArray, _FLAG, False):
+    """Install the four repairs (idempotent)."""
+    if is_installed():
         return
     PandasArrayExtensionDtype._metadata = ("value_type",)  # type: ignore[assignment]
     PandasArrayExtensionArray.take = _take  # type: ignore[method-assign, assignment]
@@ -122,5 +138,16 @@ def apply() -> None:
     setattr(PandasArrayExtensionArray, _FLAG, True)
 
 
-def is_active() -> bool:
+def remove() -> None:
+    """Put ``datasets``' own dtype metadata and methods back (idempotent)."""
+    if not is_installed():
+        return
+    PandasArrayExtensionDtype._metadata = _ORIGINALS["metadata"]
+    PandasArrayExtensionArray.take = _ORIGINALS["take"]  # type: ignore[method-assign]
+    PandasArrayExtensionArray._concat_same_type = _ORIGINALS["_concat_same_type"]  # type: ignore[method-assign]
+    del PandasArrayExtensionArray.__arrow_array__  # type: ignore[attr-defined]
+    delattr(PandasArrayExtensionArray, _FLAG)
+
+
+def is_installed() -> bool:
     return bool(getattr(PandasArrayExtensionArray, _FLAG, False))

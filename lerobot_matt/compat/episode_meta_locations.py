@@ -1,12 +1,23 @@
 """Repair of ``meta/episodes`` location columns after LeRobot's dataset aggregation.
 
-LeRobot 0.6.1's ``aggregate_datasets`` (behind ``lerobot-edit-dataset`` merge) keeps each source
+What it changes: no code; it rewrites the files LeRobot's ``aggregate_datasets`` wrote (the
+``meta/episodes/chunk_index`` / ``file_index`` columns of ``meta/episodes/*/*.parquet``). Written against
+lerobot 0.6.1. Called by ``lerobot-matt merge-datasets`` and ``lerobot-matt edit-dataset`` after LeRobot's
+tool ran.
+
+Why: LeRobot 0.6.1's ``aggregate_datasets`` (behind ``lerobot-edit-dataset`` merge) keeps each source
 episode's ``meta/episodes/chunk_index`` / ``file_index`` (offset by the destination's current file) while
 appending the rows into the destination's own, fewer, files. A source with several episode-metadata
 files (any build of more than a few dozen episodes) therefore yields rows that point at files which do
 not exist. ``LeRobotDataset`` never reads those columns and loads the result, but a second merge or
 edit of it fails with ``FileNotFoundError: .../meta/episodes/chunk-000/file-001.parquet``.
 :func:`fix_episode_meta_locations` sets both columns to the file each row actually lives in.
+
+Waits for: no upstream issue found for these two columns; filed-as: none (huggingface/lerobot#2550 and
+#2861, both merged before 0.6.1, fixed related index bugs of the same function).
+Delete this module when LeRobot's aggregation writes the right locations:
+``tests/compat/test_episode_meta_locations_expiry.py`` merges two multi-file sources unrepaired and fails
+then.
 """
 
 from __future__ import annotations

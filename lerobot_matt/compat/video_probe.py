@@ -1,25 +1,33 @@
 """No torchcodec probe when a local LeRobot dataset has no video features, and one line when LeRobot probes.
 
-``LeRobotDataset.__init__`` (LeRobot 0.6.1) picks its video backend with
-``get_safe_default_video_backend()`` *before* it reads the dataset's metadata. That function imports
-torchcodec; without FFmpeg's shared libraries the import fails and LeRobot logs a ~100-line traceback
-(one attempt per FFmpeg version) although our datasets store every feature in parquet and never
-decode a frame.
+What it changes: ``LeRobotDataset.__init__`` (``lerobot.datasets.lerobot_dataset``) is wrapped, and a
+logging filter goes on LeRobot's ``lerobot.utils.import_utils`` logger. Written against lerobot 0.6.1
+(torchcodec 0.11.1, torch 2.11).
 
-This module wraps ``LeRobotDataset.__init__``: when the caller names no ``video_backend``, passes an
-explicit ``root`` and that root's ``meta/info.json`` lists no ``video`` feature, the wrapper passes
-``video_backend="pyav"`` (the value LeRobot falls back to itself; with no video feature it is never
-used). Every other call (a backend given, no ``root`` so the Hub resolves the files, missing or
-unreadable metadata, any video feature) goes to LeRobot unchanged, probe and warning included.
+Why: ``LeRobotDataset.__init__`` picks its video backend with ``get_safe_default_video_backend()``
+*before* it reads the dataset's metadata. That function imports torchcodec; without FFmpeg's shared
+libraries the import fails and LeRobot logs a ~100-line traceback (one attempt per FFmpeg version)
+although our datasets store every feature in parquet and never decode a frame.
 
-``lerobot-train`` probes once more on its own: draccus evaluates ``DatasetConfig.video_backend``'s
-default factory while it builds the argument parser, before any dataset is known and even when
-``--dataset.video_backend`` is given. For that probe (and a dataset that has videos) a logging filter
-on LeRobot's ``lerobot.utils.import_utils`` logger shortens the "torchcodec is installed but cannot be
-loaded" warning to one line naming the missing library; the decoder LeRobot picks is unchanged, and
-the full text goes to this module's logger at DEBUG.
+How: when the caller names no ``video_backend``, passes an explicit ``root`` and that root's
+``meta/info.json`` lists no ``video`` feature, the wrapper passes ``video_backend="pyav"`` (the value
+LeRobot falls back to itself; with no video feature it is never used). Every other call (a backend given,
+no ``root`` so the Hub resolves the files, missing or unreadable metadata, any video feature) goes to
+LeRobot unchanged, probe and warning included. ``lerobot-train`` probes once more on its own: draccus
+evaluates ``DatasetConfig.video_backend``'s default factory while it builds the argument parser, before
+any dataset is known and even when ``--dataset.video_backend`` is given. For that probe (and a dataset
+that has videos) the filter shortens the "torchcodec is installed but cannot be loaded" warning to one
+line naming the missing library, once per process; the decoder LeRobot picks is unchanged, and the full
+text goes to this module's logger at DEBUG.
 
-Installed when ``lerobot_matt`` is imported (``lerobot_matt._registration``), which ``lerobot-train``
+Waits for: the eager probe in ``__init__``: no upstream issue found; filed-as: none
+(huggingface/lerobot#4176 / #4307 are about what ``get_safe_default_video_backend`` returns when
+torchcodec cannot load, not about ``__init__`` calling it before it knows the features). The multi-line
+warning: no upstream issue found; filed-as: none. Delete the wrapper when LeRobot no longer probes for a
+dataset without video features, the filter when its warning is one line:
+``tests/compat/test_video_probe_expiry.py`` fails then.
+
+Installed by ``lerobot_matt.compat.install()`` when ``lerobot_matt`` is imported, which ``lerobot-train``
 and ``lerobot-eval`` do through LeRobot's plugin discovery before they parse their arguments.
 """
 
@@ -120,13 +128,11 @@ def apply() -> None:
 
 
 def remove() -> None:
-    """Restore LeRobot's own ``__init__`` and warning (for the tests)."""
+    """Restore LeRobot's own ``__init__`` and warning (the tests)."""
     logging.getLogger(PROBE_LOGGER).removeFilter(_FILTER)
     LeRobotDataset.__init__ = _ORIGINAL_INIT  # type: ignore[method-assign]
 
 
-def is_active() -> bool:
+def is_installed() -> bool:
+    """Whether the ``__init__`` wrapper is installed on ``LeRobotDataset``."""
     return bool(getattr(LeRobotDataset.__init__, _PATCH_FLAG, False))
-
-
-apply()
