@@ -38,7 +38,7 @@ class GapRow:
         distance_*_px: percentiles of the agent -> goal distance over the decisions.
         extent_*_px: percentiles of the goal's ego-frame extent max(|along|, |across|).
         within: half side [px] -> share of the goals inside that agent-centred, heading-aligned square.
-        goal_kinds: decisions per ``Expert.goal_kind``.
+        goal_kinds: decisions per ``Expert.goal_kind``; goal_kinds_outside: those with the goal outside.
     """
 
     expert: str
@@ -57,6 +57,7 @@ class GapRow:
     extent_max_px: float
     within: dict[int, float]
     goal_kinds: dict[str, int]
+    goal_kinds_outside: dict[str, int]
 
 
 def _mask(ep: EpisodeGoals, decision: str) -> np.ndarray:
@@ -76,6 +77,8 @@ def _row(expert: str, family: str, decision: str, episodes: Sequence[EpisodeGoal
     dist = np.concatenate([ep.distance_px[m] for ep, m in picked])
     extent = np.concatenate([ep.extent_px[m] for ep, m in picked])
     kinds = np.concatenate([ep.kind[m] for ep, m in picked])
+    off = np.concatenate(outside).astype(bool)
+    present = [(i, k) for i, k in enumerate(GOAL_KINDS) if np.any(kinds == i)]
     n = int(dist.size)
     interval = pooled_interval(outside)
     d50, d90 = np.percentile(dist, [50, 90])
@@ -96,7 +99,8 @@ def _row(expert: str, family: str, decision: str, episodes: Sequence[EpisodeGoal
         extent_p99_px=float(e99),
         extent_max_px=float(extent.max()),
         within={h: float(np.mean(extent < h)) for h in OVERVIEW_HALF_SIDES_PX},
-        goal_kinds={k: int(np.sum(kinds == i)) for i, k in enumerate(GOAL_KINDS) if np.any(kinds == i)},
+        goal_kinds={k: int(np.sum(kinds == i)) for i, k in present},
+        goal_kinds_outside={k: int(np.sum(off & (kinds == i))) for i, k in present},
     )
 
 
@@ -147,6 +151,18 @@ def format_within_table(rows: Sequence[GapRow]) -> str:
     for r in rows:
         cells = " | ".join(_pct(r.within[h]) for h in OVERVIEW_HALF_SIDES_PX)
         lines.append(f"| {r.expert} | {r.family} | {r.decision} | {cells} |")
+    return "\n".join(lines)
+
+
+def format_goal_kind_table(rows: Sequence[GapRow]) -> str:
+    """Markdown: per expert x family (all decisions) and goal kind, the decisions and % outside."""
+    lines = ["| expert | maps | goal kind | decisions | goal outside % |", "|---|---|---|---:|---:|"]
+    for r in rows:
+        if r.decision != "all":
+            continue
+        for kind, n in r.goal_kinds.items():
+            share = _pct(r.goal_kinds_outside[kind] / n)
+            lines.append(f"| {r.expert} | {r.family} | {kind} | {n} | {share} |")
     return "\n".join(lines)
 
 
@@ -207,6 +223,10 @@ def write_info_gap(
         "Share of the goals inside an agent-centred, heading-aligned square of half side H:",
         "",
         format_within_table(rows),
+        "",
+        "Per goal kind (`Expert.goal_kind`; look and hold goals are near the agent by construction):",
+        "",
+        format_goal_kind_table(rows),
         "",
     ]
     md_path = out_dir / INFO_GAP_MD

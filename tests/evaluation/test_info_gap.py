@@ -174,6 +174,9 @@ def test_shares_are_fractions_and_reproducible(make_tiny_map: Callable[[int], Pa
     assert frontier_all.n_decisions == sum(e.n_decisions for e in first if e.expert == "frontier")
     outside = sum(int((~e.inside).sum()) for e in first if e.expert == "frontier")
     assert frontier_all.outside == pytest.approx(outside / frontier_all.n_decisions)
+    kinds = frontier_all.goal_kinds
+    assert sum(kinds.values()) == frontier_all.n_decisions and set(kinds) <= {"frontier", "revisit", "look"}
+    assert sum(frontier_all.goal_kinds_outside.values()) == outside
     files = write_info_gap(tmp_path, cfg, first, rows)
     assert files["json"].is_file() and "| frontier | tiny | explore |" in files["markdown"].read_text()
 
