@@ -8,9 +8,15 @@ what tracking them requires first, and collisions are the failure the paper repo
 policy. How *well* the targets were tracked is not a yes/no question: the NLL, entropy and RMSE below
 measure it.
 
-**Metrics.** The paper's formulas per step (``envs.world.metrics.step_metrics``, which the env computes
-every step), averaged over the episode by ``envs.world.metrics.paper_episode_means``, the spawn state
-included, exactly as ``lerobot-matt evaluate`` reports them in its "paper's formulas" table.
+**Metrics.** The paper's per-step formulas (its RMSE / NLL / entropy equations, section "Episode-Averaged
+Results": over the detected set I^(D), undetected targets as N(0, Sigma_bar);
+``envs.world.metrics.step_metrics``, which the env computes every step), averaged over the episode by
+``envs.world.metrics.paper_episode_means``, the spawn state included, exactly as ``lerobot-matt
+evaluate`` reports them in its "paper's formulas" table. They are *not* the paper's Table: the Table's
+numbers come from the per-target terms of the authors' evaluation, time-averaged per target over every
+step (detected or not) and pooled over all targets, which only ``lerobot-matt evaluate`` computes
+(``table_rmse_px`` there: a tracked episode's per-step RMSE is a few px where its Table RMSE is
+hundreds). Hence the names ``*_per_step``.
 """
 
 from __future__ import annotations
@@ -23,12 +29,25 @@ import numpy as np
 from lerobot_matt.envs.world.metrics import EpisodeSeries, StepMetrics, paper_episode_means
 from lerobot_matt.envs.world.state import WorldState
 
+# The name of each ``StepMetrics`` formula in every output: ``info["metrics"]`` of one step, the episode
+# means of ``info["episode_metrics"]`` (the lerobot-eval JSONL) and ``lerobot-matt evaluate``'s files.
+PER_STEP_NAMES: dict[str, str] = {
+    "rmse": "rmse_per_step_px",
+    "nll": "nll_per_step",
+    "entropy": "entropy_per_step",
+}
+
 # Key -> meaning, in the order written to ``info["episode_metrics"]`` (and the docs).
 EPISODE_METRICS: dict[str, str] = {
     "is_success": "every existing target detected at least once and no collision ending",
-    "nll": "mean over the episode of the per-step NLL (paper formula)",
-    "entropy": "mean over the episode of the per-step entropy (paper formula, sum of log det)",
-    "rmse": "mean per-step RMSE [px] over the steps with a detected target (None if there were none)",
+    PER_STEP_NAMES["nll"]: "mean over the episode of the per-step NLL (the paper's per-step formula)",
+    PER_STEP_NAMES["entropy"]: (
+        "mean over the episode of the per-step entropy (the paper's per-step formula: sum of log det)"
+    ),
+    PER_STEP_NAMES["rmse"]: (
+        "mean over the steps with a detected target of the per-step RMSE [px] (the paper's per-step "
+        "formula: mean ||y - mu|| over I^(D)); None if nothing was detected"
+    ),
     "explored_fraction": "fraction of the free space explored at the end",
     "targets_detected": "targets detected at least once",
     "n_targets": "targets in the episode",
@@ -83,9 +102,9 @@ class EpisodeLog:
         frozen = bool(state.frozen)
         return {
             "is_success": is_success(detected, n_targets, collision_terminated, frozen),
-            "nll": means["nll"],
-            "entropy": means["entropy"],
-            "rmse": means["rmse"] if math.isfinite(means["rmse"]) else None,
+            PER_STEP_NAMES["nll"]: means["nll"],
+            PER_STEP_NAMES["entropy"]: means["entropy"],
+            PER_STEP_NAMES["rmse"]: means["rmse"] if math.isfinite(means["rmse"]) else None,
             "explored_fraction": float(explored_fraction),
             "targets_detected": detected,
             "n_targets": n_targets,

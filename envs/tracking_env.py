@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lerobot_matt.envs.episode_summary import EpisodeLog
+from lerobot_matt.envs.episode_summary import PER_STEP_NAMES, EpisodeLog
 from lerobot_matt.envs.presets import make_params
 from lerobot_matt.envs.rendering import render_frame
 from lerobot_matt.envs.world.ego_map import N_CHANNELS, build_ego_map
@@ -28,7 +28,9 @@ _RESET_OPTIONS = frozenset({"map", "num_targets", "robot_xy", "robot_th", "targe
 _COORD_BOUND = 2.0 * MAX_MAP_SIDE_PX
 _COV_BOUND = 1e12
 _SEED_HIGH = 2**63 - 1
-_METRIC_FIELDS = tuple(f.name for f in dataclasses.fields(StepMetrics))
+# StepMetrics field -> its key in info["metrics"]: the formula's name (``n_detected`` is a count).
+_METRIC_KEYS = tuple((f.name, PER_STEP_NAMES.get(f.name, f.name)) for f in dataclasses.fields(StepMetrics))
+_RMSE_KEY = PER_STEP_NAMES["rmse"]
 
 
 def _obs_space(n_slots: int, ego_size: int) -> spaces.Dict:
@@ -109,16 +111,19 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     On the step that ends the episode as far as the env knows (a termination, or its own
     ``max_episode_steps``, which LeRobot's ``--env.type=matt_tracking`` sets), ``info["is_success"]``
     holds that verdict (it is False on every other step, so "any step succeeded", LeRobot's rule, reads
-    the final one) and ``info["episode_metrics"]`` the episode's numbers: ``is_success``, ``nll``,
-    ``entropy``, ``rmse`` (the paper's per-step formulas averaged over the episode, spawn state
-    included; ``rmse`` None if nothing was ever detected), ``explored_fraction``,
+    the final one) and ``info["episode_metrics"]`` the episode's numbers: ``is_success``,
+    ``nll_per_step``, ``entropy_per_step``, ``rmse_per_step_px`` (the paper's per-step formulas averaged
+    over the episode, spawn state included; not the paper's Table, whose per-target terms only
+    ``lerobot-matt evaluate`` computes; ``rmse_per_step_px`` None if nothing was ever detected),
+    ``explored_fraction``,
     ``targets_detected`` / ``n_targets``, ``collision_terminated``, ``collision_freeze`` and ``steps``.
     Behind a ``TimeLimit`` wrapper the env does not see the truncation: read
     ``env.unwrapped.episode_metrics()`` after it.
 
-    Every step's ``info`` also carries the per-step ``metrics`` (``rmse``, ``nll``, ``entropy``,
-    ``n_detected``), ``collided``, ``frozen``, ``explored_fraction`` and the beliefs / ground truth
-    (``mu``, ``cov``, ``detected``, ``detected_now``, ``lost_now``, ``target_pos``, ``target_exists``).
+    Every step's ``info`` also carries the per-step ``metrics`` (``rmse_per_step_px``, ``nll_per_step``,
+    ``entropy_per_step``, ``n_detected``), ``collided``, ``frozen``, ``explored_fraction`` and the
+    beliefs / ground truth (``mu``, ``cov``, ``detected``, ``detected_now``, ``lost_now``, ``target_pos``,
+    ``target_exists``).
 
     ## Arguments
     ``gymnasium.make("lerobot_matt/Tracking-v0", map="procedural", preset="paper", params=None,
@@ -352,9 +357,9 @@ class TrackingEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         s = self.world_state
         exists = s.target_exists
         # An undefined RMSE is None, not NaN, for the same determinism check.
-        metrics = {name: getattr(m, name) for name in _METRIC_FIELDS}  # == dataclasses.asdict(m), faster
-        if not math.isfinite(metrics["rmse"]):
-            metrics["rmse"] = None
+        metrics = {key: getattr(m, name) for name, key in _METRIC_KEYS}  # a renamed asdict(m), faster
+        if not math.isfinite(metrics[_RMSE_KEY]):
+            metrics[_RMSE_KEY] = None
         return {
             "metrics": metrics,
             "step": s.step,

@@ -70,7 +70,7 @@ def run_demo(out_dir: Path = DEFAULT_OUT, seed: int = 0, steps: int = 300) -> di
         "seed": seed,
         "map_size_wh": [occ.width, occ.height],
         "return": total_reward,
-        **episode,  # success, mean NLL / entropy / RMSE, explored fraction, targets found, steps
+        **episode,  # success, the per-step formulas' means, explored fraction, targets found, steps
         "render": str(png),
     }
     metrics_path = out_dir / "env_demo_metrics.json"

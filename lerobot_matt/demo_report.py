@@ -6,6 +6,12 @@ the per-episode metrics from each ``lerobot-eval`` run (``eval_info.json`` and t
 ``episode_metrics.jsonl`` beside it). A method or a ``lerobot-eval`` run added to the demo therefore
 shows up without touching this module. The page links every file by a path relative to itself, so it
 opens from disk in a browser (no server) and keeps working when the output folder is moved whole.
+
+The two kinds of numbers on the page are two formulas, and every column says which: the ``lerobot-eval``
+episodes show the paper's per-step formulas averaged over the episode (``rmse_per_step_px``, ...), the
+evaluation the paper's Table (``Table RMSE [px]``, ...: the authors' per-target terms, time-averaged over
+every step and pooled over the targets). A tracked episode scores a per-step RMSE of a few px and a
+Table RMSE of hundreds (``lerobot_matt.evaluation.metric_names``).
 """
 
 from __future__ import annotations
@@ -21,8 +27,11 @@ from typing import Any
 from urllib.parse import quote
 
 from lerobot_matt.envs.episode_summary import EPISODE_METRICS
+from lerobot_matt.evaluation.metric_names import TABLE
+from lerobot_matt.evaluation.writers import RESULTS_FORMAT_VERSION
 
-TABLE_METRICS = (("rmse", "RMSE [px]"), ("nll", "NLL"), ("entropy", "Entropy"))
+# The Table's metrics in column order (keyed as MethodSummary keys them).
+TABLE_METRICS = ("rmse", "nll", "entropy")
 # The per-episode table of a lerobot-eval run: the env's episode metrics, in their order.
 _EPISODE_COLUMNS = ("seed", *EPISODE_METRICS)
 
@@ -62,13 +71,27 @@ class Evaluation:
 
 
 def read_evaluation(results_json: Path) -> Evaluation:
-    """The rows of a ``lerobot-matt evaluate`` results.json, in its method order."""
+    """The rows of a ``lerobot-matt evaluate`` results.json, in its method order.
+
+    A results.json of another ``format_version`` (one written before the metrics were named for their
+    formula has none) is a ValueError naming the file."""
     payload = json.loads(results_json.read_text(encoding="utf-8"))
+    version = payload.get("format_version")
+    if version != RESULTS_FORMAT_VERSION:
+        raise ValueError(
+            f"{results_json} has format_version {version!r}, this page reads {RESULTS_FORMAT_VERSION} "
+            "(metric names that say their formula): re-run that evaluation (python -m lerobot_matt.demo "
+            "--fresh redoes the demo's)"
+        )
     rows = []
     for entry in payload["methods"]:
         table = entry["reference_table"]
-        cells = {k: (_number(table[k]["mean"]), _number(table[k]["std"])) for k, _ in TABLE_METRICS}
-        rows.append(TableRow(method=str(entry["method"]), n_targets=int(table["rmse"]["n"]), cells=cells))
+        cells = {
+            k: (_number(table[TABLE[k].key]["mean"]), _number(table[TABLE[k].key]["std"]))
+            for k in TABLE_METRICS
+        }
+        n_targets = int(table[TABLE["rmse"].key]["n"])
+        rows.append(TableRow(method=str(entry["method"]), n_targets=n_targets, cells=cells))
     if not rows:
         raise ValueError(f"{results_json} lists no method under 'methods'")
     return Evaluation(folder=results_json.parent, meta=payload["meta"], rows=tuple(rows))
@@ -84,6 +107,14 @@ def read_lerobot_eval(eval_info: Path) -> LerobotEvalRun:
         if log.is_file()
         else ()
     )
+    for i, episode in enumerate(episodes):
+        missing = [key for key in EPISODE_METRICS if key not in episode]
+        if missing:
+            raise ValueError(
+                f"{log}: line {i + 1} lacks {missing} (an older version wrote 'rmse' / 'nll' / 'entropy' for "
+                "the per-step formulas): re-run that lerobot-eval (python -m lerobot_matt.demo --fresh "
+                "redoes the demo's)"
+            )
     return LerobotEvalRun(
         folder=eval_info.parent,
         pc_success=float(overall["pc_success"]),
@@ -127,10 +158,10 @@ def summary_lines(rows: Sequence[TableRow], runs: Sequence[LerobotEvalRun], page
     width = max(len(r.method) for r in rows)
     lines = [first]
     for r in rows:
-        cells = "  ".join(f"{title.split()[0]} {_pm(r.cells[key])}" for key, title in TABLE_METRICS)
+        cells = "  ".join(f"{TABLE[key].label} {_pm(r.cells[key])}" for key in TABLE_METRICS)
         lines.append(f"{r.method:<{width}}  {cells}  (N = {r.n_targets} targets)")
     best = _best_nll(rows)
-    best_text = f"; the lowest NLL here is {best.method}'s" if best is not None else ""
+    best_text = f"; the lowest Table NLL here is {best.method}'s" if best is not None else ""
     lines.append(
         f"Open {_shown(page)}: in the video and the trajectory figure, watch whether {rows[0].method} "
         "alternates, as in the paper, between exploring new rooms and staying on the targets it found, "
@@ -176,7 +207,12 @@ def _run_section(run: LerobotEvalRun, page: Path) -> str:
         parts.append(f'<p class="small"><a href="{src}">{html.escape(video.name)}</a></p>')
     if run.episodes:
         log = _href(run.folder / "episode_metrics.jsonl", page)
-        parts.append(f'<p>Per episode (<a href="{log}">episode_metrics.jsonl</a>):</p>')
+        parts.append(
+            f'<p>Per episode (<a href="{log}">episode_metrics.jsonl</a>). The <code>*_per_step</code> '
+            "columns are the paper's per-step formulas (over the detected targets, undetected ones as "
+            "N(0, Σ̄)) averaged over the episode, not the Table's per-target terms of the section "
+            "below: a tracked episode's per-step RMSE is a few px, its Table RMSE hundreds.</p>"
+        )
         body = [[_episode_cell(e.get(key)) for key in _EPISODE_COLUMNS] for e in run.episodes]
         parts.append(_table(_EPISODE_COLUMNS, body))
     return "\n".join(parts)
@@ -200,15 +236,17 @@ def _figure(caption: str, path: Path, page: Path) -> str:
 def _evaluation_section(evaluation: Evaluation, page: Path) -> str:
     meta, rows = evaluation.meta, evaluation.rows
     table = _table(
-        ["Method", "N targets", *[title for _, title in TABLE_METRICS]],
-        [[r.method, str(r.n_targets), *[_pm(r.cells[k]) for k, _ in TABLE_METRICS]] for r in rows],
+        ["Method", "N targets", *[TABLE[k].label for k in TABLE_METRICS]],
+        [[r.method, str(r.n_targets), *[_pm(r.cells[k]) for k in TABLE_METRICS]] for r in rows],
     )
     parts = [
         f"<h3>map <code>{html.escape(str(meta.get('map', '?')))}</code> · protocol "
         f"<code>{html.escape(str(meta.get('protocol', '?')))}</code> · {meta.get('n_episodes', '?')} "
         f"episodes of {meta.get('max_steps', '?')} steps</h3>",
-        "<p>The paper's Table: per target, the time average over every step; pooled over the targets; "
-        "mean ± std. Lower is better. All aggregations and the behaviour metrics: "
+        "<p>The paper's Table, as the authors computed it: the per-target terms of their evaluation "
+        "(squared error, NLL and entropy of the raw Kalman belief), per target the time average over "
+        "every step, detected or not; pooled over the targets; mean ± std. Lower is better. The paper's "
+        "per-step formulas, the other aggregations and the behaviour metrics: "
         f'<a href="{_href(evaluation.folder / "results.md", page)}">results.md</a>.</p>',
         table,
     ]

@@ -15,4 +15,4 @@ def test_demo_writes_a_frame_and_a_summary(tmp_path) -> None:
     assert frame.shape == (h, w, 3)
     saved = json.loads((tmp_path / "demo" / "env_demo_metrics.json").read_text())
     assert saved["steps"] == 40 and 0 < saved["explored_fraction"] <= 1
-    assert 3 <= saved["n_targets"] <= 6 and np.isfinite(saved["nll"])
+    assert 3 <= saved["n_targets"] <= 6 and np.isfinite(saved["nll_per_step"])

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from lerobot_matt.demo_report import build_report
+from lerobot_matt.demo_report import build_report, read_evaluation, read_lerobot_eval
+from lerobot_matt.envs.episode_summary import EPISODE_METRICS
 from lerobot_matt.envs.world import FloorPlanParams, generate_floor_plan
 from lerobot_matt.evaluation.config import EvaluateConfig, parse_methods
 from lerobot_matt.evaluation.runner import evaluate
@@ -62,9 +63,11 @@ def _lerobot_eval_run(folder: Path, videos: int = 1) -> Path:
         paths.append(str(video))
     overall = {"pc_success": 50.0, "n_episodes": 2, "avg_sum_reward": -3.0, "video_paths": paths}
     (folder / "eval_info.json").write_text(json.dumps({"per_task": [], "per_group": {}, "overall": overall}))
+    # Lines as the env writes them: every EPISODE_METRICS key (values of no consequence here).
+    base = {"seed": 1000, **dict.fromkeys(EPISODE_METRICS, 0)}
     lines = [
-        {"seed": 1000, "is_success": True, "nll": 9.5, "rmse": 2.0, "collision_terminated": False},
-        {"seed": 1001, "is_success": False, "nll": 12.9, "rmse": None, "collision_terminated": True},
+        {**base, "is_success": True, "nll_per_step": 9.5, "rmse_per_step_px": 2.0},
+        {**base, "seed": 1001, "is_success": False, "nll_per_step": 12.9, "rmse_per_step_px": None},
     ]
     (folder / "episode_metrics.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     return folder / "eval_info.json"
@@ -98,6 +101,11 @@ def test_page_links_only_existing_files_by_relative_paths(evaluation: Path) -> N
         "never_detect",
     ]
     assert "pc_success 50 %" in " ".join(parser.cells)
+    # Each column says its formula: the lerobot-eval episodes' per-step means, the evaluation's Table.
+    assert {"rmse_per_step_px", "nll_per_step", "Table RMSE [px]", "Table NLL", "Table entropy"} <= set(
+        parser.cells
+    )
+    assert "RMSE [px]" not in parser.cells and "rmse" not in parser.cells
 
 
 def test_page_refuses_to_link_a_missing_file(evaluation: Path, tmp_path: Path) -> None:
@@ -115,8 +123,8 @@ def test_summary_is_five_lines_for_three_methods_and_grows_with_the_results(eval
     )
     rows = json.loads(evaluation.read_text())["methods"]
     for line, method in zip(lines[1:4], rows, strict=True):
-        nll = method["reference_table"]["nll"]
-        assert line.startswith(method["method"]) and f"NLL {nll['mean']:.2f}" in line
+        nll = method["reference_table"]["table_nll"]
+        assert line.startswith(method["method"]) and f"Table NLL {nll['mean']:.2f}" in line
     assert "summary.html" in lines[4]
 
     # A method added to the evaluation (e.g. a shipped checkpoint) is one more row, by itself.
@@ -130,3 +138,21 @@ def test_summary_is_five_lines_for_three_methods_and_grows_with_the_results(eval
     lines = build_report(demo / "extra.html", [extra], [eval_info])
     assert len(lines) == 6 and lines[4].startswith("matt_diff_cpu")
     assert "matt_diff_cpu" in (demo / "extra.html").read_text()
+
+
+def test_files_of_the_names_before_the_formulas_are_refused_by_name(evaluation: Path, tmp_path: Path) -> None:
+    payload = json.loads(evaluation.read_text())
+    del payload["format_version"]  # as written before the names said their formula
+    old = tmp_path / "old" / "results.json"
+    old.parent.mkdir()
+    old.write_text(json.dumps(payload))
+    with pytest.raises(ValueError, match=r"old/results\.json has format_version None.*--fresh"):
+        read_evaluation(old)
+
+    run = tmp_path / "old_eval"
+    eval_info = _lerobot_eval_run(run)
+    (run / "episode_metrics.jsonl").write_text(
+        json.dumps({"seed": 1000, "is_success": True, "rmse": 2.0}) + "\n"
+    )
+    with pytest.raises(ValueError, match=r"episode_metrics\.jsonl: line 1 lacks \['nll_per_step'"):
+        read_lerobot_eval(eval_info)

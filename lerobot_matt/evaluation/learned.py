@@ -7,6 +7,7 @@ pretrained_path=...)``, and ``preprocess_observation`` to map the env observatio
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +44,25 @@ def resolve_pretrained_dir(path: Path) -> Path:
         f"{path} is not a LeRobot policy checkpoint: no config.json in it, in pretrained_model/ or in "
         "checkpoints/last/pretrained_model/"
     )
+
+
+def is_policy_checkpoint(path: Path) -> bool:
+    """Whether ``path`` is (or holds) a LeRobot policy checkpoint, in ``resolve_pretrained_dir``'s sense."""
+    try:
+        resolve_pretrained_dir(path)
+    except EvaluationInputError:
+        return False
+    return True
+
+
+def policy_fingerprint(path: Path) -> dict[str, Any]:
+    """What a LeRobot checkpoint's behaviour depends on, for ``results.json``'s meta: ``weights_sha256``
+    (of the bytes of ``model.safetensors``) and ``config`` (its ``config.json`` as saved). A reader of the
+    results (the model card of ``lerobot_matt.model_card``) checks them against the model it describes."""
+    pretrained = resolve_pretrained_dir(path)
+    weights = hashlib.sha256((pretrained / "model.safetensors").read_bytes()).hexdigest()
+    config = json.loads((pretrained / "config.json").read_text(encoding="utf-8"))
+    return {"weights_sha256": weights, "config": config}
 
 
 def validate_policy_checkpoint(method: str, path: Path) -> Path:

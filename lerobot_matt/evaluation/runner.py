@@ -21,6 +21,7 @@ from lerobot_matt.evaluation.config import EvaluateConfig, EvaluationInputError,
 from lerobot_matt.evaluation.env_factory import make_eval_env
 from lerobot_matt.evaluation.episode_metrics import EpisodeResult, evaluate_record
 from lerobot_matt.evaluation.evaluation_episode import run_evaluation_episode
+from lerobot_matt.evaluation.learned import is_policy_checkpoint, policy_fingerprint
 from lerobot_matt.evaluation.method_summary import MethodSummary
 from lerobot_matt.evaluation.methods import (
     BUILTIN_KINDS,
@@ -196,9 +197,7 @@ def evaluate(cfg: EvaluateConfig) -> EvaluationOutput:
         "n_episodes": len(cfg.seeds),
         "max_steps": cfg.max_steps,
         "sampling_seed": cfg.sampling_seed,
-        "methods": [
-            {"kind": s.kind, "checkpoint": str(s.checkpoint) if s.checkpoint else None} for s in cfg.methods
-        ],
+        "methods": [_method_meta(s) for s in cfg.methods],
         "plot_episode": cfg.plot_episode,
         "workers": workers,
         "wall_s": time.perf_counter() - start,
@@ -207,6 +206,18 @@ def evaluate(cfg: EvaluateConfig) -> EvaluationOutput:
     return EvaluationOutput(
         summaries=summaries, episodes=results, files=files, wall_s=time.perf_counter() - start
     )
+
+
+def _method_meta(spec: MethodSpec) -> dict[str, Any]:
+    """A method's entry of the meta: its kind and checkpoint, and for a LeRobot policy checkpoint the
+    sha256 of its weights and its config (``learned.policy_fingerprint``), which tie the results to them."""
+    entry: dict[str, Any] = {
+        "kind": spec.kind,
+        "checkpoint": str(spec.checkpoint) if spec.checkpoint else None,
+    }
+    if spec.checkpoint is not None and is_policy_checkpoint(spec.checkpoint):
+        entry |= policy_fingerprint(spec.checkpoint)
+    return entry
 
 
 def seeds_text(seeds: tuple[int, ...]) -> str:

@@ -1,4 +1,9 @@
-"""results.md (tables ready to paste), results.csv (long form), episodes.csv and results.json."""
+"""results.md (tables ready to paste), results.csv (long form), episodes.csv and results.json.
+
+Every tracking metric is written under the name of its formula (``metric_names``): ``table_*`` (the
+paper's Table), ``*_per_step`` (the paper's per-step formulas), ``released_*`` (the released scripts'
+per-episode average). ``results.json`` carries ``format_version`` (``RESULTS_FORMAT_VERSION``) and each
+name's formula, so a reader can refuse a file of another layout by name."""
 
 from __future__ import annotations
 
@@ -13,7 +18,13 @@ from typing import Any
 from lerobot_matt.envs.world import metrics as M
 from lerobot_matt.evaluation.episode_metrics import BEHAVIOUR_METRICS, EpisodeResult
 from lerobot_matt.evaluation.method_summary import PAPER_METRICS, MethodSummary
+from lerobot_matt.evaluation.metric_names import AGGREGATIONS, PER_STEP, RELEASED, TABLE, all_formulas
 from lerobot_matt.evaluation.stats import EpisodeStat, PooledInterval
+
+RESULTS_FORMAT = "lerobot-matt-results"
+# 1 (no format key): the metrics were "rmse" / "nll" / "entropy" in every aggregation; 2: named for
+# their formula (metric_names).
+RESULTS_FORMAT_VERSION = 2
 
 
 def _num(x: float, digits: int = 3) -> str:
@@ -72,7 +83,7 @@ def markdown_report(summaries: Sequence[MethodSummary], meta: Mapping[str, Any])
             [s.method, str(t["rmse"].n)]
             + [_interval_cell(_pm(t[k].mean, t[k].std), s.reference_table_ci[k]) for k in PAPER_METRICS]
         )
-    lines += _table(["Method", "N", "RMSE [px]", "NLL", "Entropy"], rows)
+    lines += _table(["Method", "N", *[TABLE[k].label for k in PAPER_METRICS]], rows)
     lines += [
         "",
         "## The paper's formulas (per step, averaged over the episode)",
@@ -86,7 +97,7 @@ def markdown_report(summaries: Sequence[MethodSummary], meta: Mapping[str, Any])
         [s.method, str(s.n_episodes)] + [_stat_cell(s.paper[k], n_total=s.n_episodes) for k in PAPER_METRICS]
         for s in summaries
     ]
-    lines += _table(["Method", "Episodes", "RMSE [px]", "NLL", "Entropy"], rows)
+    lines += _table(["Method", "Episodes", *[PER_STEP[k].label for k in PAPER_METRICS]], rows)
     lines += [
         "",
         "## The released eval scripts' per-episode average",
@@ -99,7 +110,7 @@ def markdown_report(summaries: Sequence[MethodSummary], meta: Mapping[str, Any])
         [s.method, str(s.n_episodes)] + [_stat_cell(s.reference_episode[k]) for k in PAPER_METRICS]
         for s in summaries
     ]
-    lines += _table(["Method", "Episodes", "RMSE [px]", "NLL", "Entropy"], rows)
+    lines += _table(["Method", "Episodes", *[RELEASED[k].label for k in PAPER_METRICS]], rows)
     lines += ["", "## Behaviour (mean ± std over episodes [95 % CI])", ""]
     groups = (
         ("detected_fraction", "tracked_fraction", "targets_ever_detected", "first_detection_step"),
@@ -121,6 +132,10 @@ def markdown_report(summaries: Sequence[MethodSummary], meta: Mapping[str, Any])
             header.append("ever detected (total)")
         lines += [*_table(header, rows), ""]
     lines += [f"* **{short}**: {desc}" for short, desc in BEHAVIOUR_METRICS.values()]
+    lines += [""]
+    lines += [
+        f"* **{m.label}** (`{m.key}`): {m.formula}" for names in AGGREGATIONS.values() for m in names.values()
+    ]
     lines += [
         "",
         f"Wall time per method [s]: {', '.join(f'{s.method} {s.wall_s:.0f}' for s in summaries)}",
@@ -139,7 +154,7 @@ def _csv_rows(summaries: Sequence[MethodSummary]) -> list[dict[str, Any]]:
                 {
                     "method": s.method,
                     "aggregation": "reference_table",
-                    "metric": k,
+                    "metric": TABLE[k].key,
                     "mean": t.mean,
                     "std": t.std,
                     "ci_low": ci.ci_low if math.isfinite(ci.ci_low) else "",
@@ -153,12 +168,13 @@ def _csv_rows(summaries: Sequence[MethodSummary]) -> list[dict[str, Any]]:
             ("behaviour", s.behaviour),
         )
         for name, stats in groups:
+            names = AGGREGATIONS.get(name)
             for k, st in stats.items():
                 rows.append(
                     {
                         "method": s.method,
                         "aggregation": name,
-                        "metric": k,
+                        "metric": names[k].key if names is not None else k,
                         "mean": st.mean,
                         "std": st.std,
                         "ci_low": st.ci_low,
@@ -171,8 +187,8 @@ def _csv_rows(summaries: Sequence[MethodSummary]) -> list[dict[str, Any]]:
 
 def _episode_row(r: EpisodeResult) -> dict[str, Any]:
     row: dict[str, Any] = {"method": r.method, "episode": r.episode, "seed": r.seed, "n_targets": r.n_targets}
-    row.update({f"paper_{k}": v for k, v in r.paper.items()})
-    row.update({f"reference_episode_{k}": v for k, v in r.reference_episode.items()})
+    row.update({PER_STEP[k].key: v for k, v in r.paper.items()})
+    row.update({RELEASED[k].key: v for k, v in r.reference_episode.items()})
     row.update(r.behaviour)
     row["wall_s"] = r.wall_s
     return row
@@ -214,19 +230,24 @@ def write_results(
         writer.writeheader()
         writer.writerows(ep_rows)
     payload = {
+        "format": RESULTS_FORMAT,
+        "format_version": RESULTS_FORMAT_VERSION,
+        "metrics": all_formulas(),
         "meta": dict(meta),
         "methods": [
             {
                 "method": s.method,
                 "n_episodes": s.n_episodes,
                 "n_targets": s.n_targets,
+                "targets_ever_detected": s.targets_ever_detected,
                 "seeds": list(s.seeds),
                 "wall_s": s.wall_s,
                 "reference_table": {
-                    k: {**asdict(v), **asdict(s.reference_table_ci[k])} for k, v in s.reference_table.items()
+                    TABLE[k].key: {**asdict(v), **asdict(s.reference_table_ci[k])}
+                    for k, v in s.reference_table.items()
                 },
-                "paper_episode": {k: asdict(v) for k, v in s.paper.items()},
-                "reference_episode": {k: asdict(v) for k, v in s.reference_episode.items()},
+                "paper_episode": {PER_STEP[k].key: asdict(v) for k, v in s.paper.items()},
+                "reference_episode": {RELEASED[k].key: asdict(v) for k, v in s.reference_episode.items()},
                 "behaviour": {k: asdict(v) for k, v in s.behaviour.items()},
             }
             for s in summaries

@@ -65,7 +65,10 @@ def test_finding_every_target_without_a_collision_succeeds_on_the_last_step(
     assert last["is_success"] is True and summary["is_success"] is True
     assert summary["targets_detected"] == summary["n_targets"] == 2
     assert summary["steps"] == 30 and not summary["collision_terminated"] and not summary["collision_freeze"]
-    assert all(math.isfinite(summary[k]) for k in ("nll", "entropy", "rmse", "explored_fraction"))
+    assert all(
+        math.isfinite(summary[k])
+        for k in ("nll_per_step", "entropy_per_step", "rmse_per_step_px", "explored_fraction")
+    )
 
 
 def test_a_collision_ending_fails(make_box_map: Callable[..., OccupancyMap]) -> None:
@@ -108,8 +111,8 @@ def test_the_numbers_are_those_of_lerobot_matt_evaluate(make_box_map: Callable[.
     result = evaluate_record(record, base.params.kalman.sigma_bar_px)
     summary = env.info["episode_metrics"]
     assert record.n_steps == summary["steps"] == 60
-    for key in ("nll", "entropy", "rmse"):
-        assert summary[key] == pytest.approx(result.paper[key], rel=1e-9)
+    for key, name in (("nll", "nll_per_step"), ("entropy", "entropy_per_step"), ("rmse", "rmse_per_step_px")):
+        assert summary[name] == pytest.approx(result.paper[key], rel=1e-9)
     assert summary["explored_fraction"] == pytest.approx(result.behaviour["explored_fraction"])
     assert summary["targets_detected"] == result.behaviour["targets_ever_detected"]
     assert summary["collision_freeze"] == bool(result.behaviour["collision_freeze"])

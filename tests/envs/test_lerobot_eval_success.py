@@ -70,7 +70,8 @@ def test_pc_success_separates_a_sure_success_from_a_sure_failure(tmp_path: Path)
     for e in episodes:
         assert e["is_success"] and e["targets_detected"] == e["n_targets"] == 1
         assert e["steps"] == LENGTH and not e["collision_terminated"] and not e["collision_freeze"]
-        assert e["rmse"] is not None and np.isfinite([e["nll"], e["entropy"], e["rmse"]]).all()
+        values = [e["nll_per_step"], e["entropy_per_step"], e["rmse_per_step_px"]]
+        assert e["rmse_per_step_px"] is not None and np.isfinite(values).all()
         assert 0.0 < e["explored_fraction"] <= 1.0
 
     info, episodes = _lerobot_eval("wall", room, tmp_path / "wall")
@@ -79,4 +80,4 @@ def test_pc_success_separates_a_sure_success_from_a_sure_failure(tmp_path: Path)
     for e in episodes:
         assert not e["is_success"] and e["collision_terminated"] and e["steps"] < LENGTH
     # LeRobot 0.6.1 keeps its own schema: the per-episode metrics are only in the JSONL file.
-    assert "nll" not in json.dumps(info)
+    assert "nll_per_step" not in json.dumps(info)

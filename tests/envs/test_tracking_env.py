@@ -74,8 +74,8 @@ def test_gym_make_and_observation_contract(small_plan) -> None:
     n = u.world_state.n_targets
     np.testing.assert_array_equal(info["target_pos"][:n], u.world_state.target_pos)
     assert not info["target_pos"][n:].any() and info["target_exists"].sum() == n
-    assert info["metrics"]["rmse"] is None  # nothing detected yet
-    assert set(info["metrics"]) == {"rmse", "nll", "entropy", "n_detected"}
+    assert info["metrics"]["rmse_per_step_px"] is None  # nothing detected yet
+    assert set(info["metrics"]) == {"rmse_per_step_px", "nll_per_step", "entropy_per_step", "n_detected"}
     assert isinstance(u.task, str) and isinstance(u.task_description, str)
     assert env.metadata["render_fps"] == 10
     env.close()

@@ -106,14 +106,52 @@ def test_summary_pools_targets_and_writes_tables(tmp_path: Path) -> None:
     assert f"| m | 4 | {table.mean:.3f} ± {table.std:.3f} [{ci.ci_low:.3f}, {ci.ci_high:.3f}] |" in md
     assert "2 / 4" in md
     rows = list(csv.DictReader(files["csv"].open()))
-    ref = next(r for r in rows if r["aggregation"] == "reference_table" and r["metric"] == "rmse")
+    ref = next(r for r in rows if r["aggregation"] == "reference_table" and r["metric"] == "table_rmse_px")
     assert float(ref["mean"]) == pytest.approx(table.mean) and ref["n"] == "4"
     assert float(ref["ci_low"]) == pytest.approx(ci.ci_low)
     payload = json.loads(files["json"].read_text())
-    assert payload["methods"][0]["reference_table"]["rmse"]["n"] == 4
-    assert payload["methods"][0]["reference_table"]["rmse"]["ci_high"] == pytest.approx(ci.ci_high)
+    assert payload["methods"][0]["reference_table"]["table_rmse_px"]["n"] == 4
+    assert payload["methods"][0]["reference_table"]["table_rmse_px"]["ci_high"] == pytest.approx(ci.ci_high)
+    assert payload["methods"][0]["targets_ever_detected"] == 2
     assert payload["episodes"][0]["freeze_step"] is None  # NaN is written as null
     assert len(list(csv.DictReader(files["episodes_csv"].open()))) == 2
+
+
+def test_every_file_names_each_metric_for_its_formula(tmp_path: Path) -> None:
+    """The hand-made episode of ``test_paper_and_reference_metrics_by_hand`` in every written file: the
+    Table's per-target terms and the paper's per-step formulas under their own names, with the values
+    worked out by hand (docs/evaluation.md, "What is reported")."""
+    results = [evaluate_record(make_record(seed=s, episode=i), 10.0) for i, s in enumerate((5, 6))]
+    meta = {"map": "x.png", "protocol": "reference", "n_episodes": 2, "seeds_text": "5, 6", "max_steps": 3}
+    files = write_results(tmp_path, [summarize_method("m", results)], results, meta)
+    table_rmse = (math.sqrt((2 * 14500 + 2) / 4) + math.sqrt(8500.0)) / 2  # per target over all steps
+    released_rmse = math.sqrt((2 * 14500 + 2 + 4 * 8500) / 8)  # over the episode's (t, k) pairs
+    per_step_rmse = 1.0  # ||y - mu|| = 1 on the two steps with a detection
+
+    rows = {(r["aggregation"], r["metric"]): float(r["mean"]) for r in csv.DictReader(files["csv"].open())}
+    assert rows[("reference_table", "table_rmse_px")] == pytest.approx(table_rmse)
+    assert rows[("paper_episode", "rmse_per_step_px")] == pytest.approx(per_step_rmse)
+    assert rows[("reference_episode", "released_rmse_px")] == pytest.approx(released_rmse)
+    assert not {"rmse", "nll", "entropy"} & {metric for _, metric in rows}
+
+    episode = next(csv.DictReader(files["episodes_csv"].open()))
+    assert float(episode["rmse_per_step_px"]) == pytest.approx(per_step_rmse)
+    assert float(episode["released_rmse_px"]) == pytest.approx(released_rmse)
+    assert {"nll_per_step", "entropy_per_step", "released_nll", "released_entropy"} <= set(episode)
+
+    payload = json.loads(files["json"].read_text())
+    assert payload["format_version"] == 2
+    method = payload["methods"][0]
+    assert method["reference_table"]["table_rmse_px"]["mean"] == pytest.approx(table_rmse)
+    assert method["paper_episode"]["rmse_per_step_px"]["mean"] == pytest.approx(per_step_rmse)
+    assert set(method["reference_table"]) == {"table_rmse_px", "table_nll", "table_entropy"}
+    assert "as the authors computed the paper's Table" in payload["metrics"]["table_rmse_px"]
+    assert "the paper's per-step formula" in payload["metrics"]["rmse_per_step_px"]
+
+    md = files["md"].read_text()
+    for header in ("| Method | N | Table RMSE [px] | Table NLL | Table entropy |", "RMSE per step [px]"):
+        assert header in md
+    assert f"| m | 2 | {per_step_rmse:.3f} ± 0.000 [" in md
 
 
 def test_summarize_rejects_foreign_episodes() -> None:

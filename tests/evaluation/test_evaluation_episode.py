@@ -51,10 +51,10 @@ def test_record_shapes_and_metrics_agree_with_env_info(tiny_env: gym.Env) -> Non
     method = RandomWalk()
     obs, info = tiny_env.reset(seed=2)
     method.reset(2)
-    env_nll = [info["metrics"]["nll"]]
+    env_nll = [info["metrics"]["nll_per_step"]]
     for _ in range(rec.n_steps):
         obs, _, _, _, info = tiny_env.step(method.act(obs, tiny_env))
-        env_nll.append(info["metrics"]["nll"])
+        env_nll.append(info["metrics"]["nll_per_step"])
     series = M.batch_step_metrics(rec.target_pos, rec.exists, rec.mu, rec.cov, rec.detected, 250.0)
     np.testing.assert_allclose(series.nll, env_nll, rtol=1e-12)
 

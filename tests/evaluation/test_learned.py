@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -104,6 +106,14 @@ def test_evaluate_learned_methods_end_to_end(
     assert [s.method for s in out.summaries] == ["matt_diff", "matt_diff_nomap", "bc", "stationary"]
     assert all(s.n_episodes == 1 for s in out.summaries)
     assert "| matt_diff_nomap |" in (tmp_path / "eval" / "results.md").read_text()
+    # The meta ties each row to the weights and config it ran (bc given as its train output folder).
+    meta = json.loads((tmp_path / "eval" / "results.json").read_text())["meta"]["methods"]
+    for entry, folder in zip(meta, (md, nomap, bc), strict=False):
+        assert (
+            entry["weights_sha256"] == hashlib.sha256((folder / "model.safetensors").read_bytes()).hexdigest()
+        )
+        assert entry["config"] == json.loads((folder / "config.json").read_text())
+    assert meta[3] == {"kind": "stationary", "checkpoint": None}
 
 
 def test_nomap_checkpoint_is_refused_as_matt_diff(
