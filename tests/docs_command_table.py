@@ -71,7 +71,7 @@ TABLE: dict[str, Entry] = {
         subs=(("--runs 3", "--runs 1 --bc-steps 2"), ("--dqn-steps 1500", "--dqn-steps 8")),
     ),
     "docs/benchmarks.md > Env": Entry(subs=(("--steps 1000 --repeats 5", "--steps 4 --repeats 1"),)),
-    "docs/benchmarks.md > Legacy experts (`ExpertParams.legacy()`: RRT*, fixed margin)": Entry(
+    "docs/benchmarks.md > Legacy experts (RRT*, fixed margin)": Entry(
         subs=(("--episodes 20", "--episodes 1 --steps 4"), ("--episodes 5", "--episodes 1 --steps 4")),
         run=False,
         why=f"{SHORT} perf experts runs with both backends in docs/experts.md and docs/floor_plans.md",

@@ -356,13 +356,3 @@ class ExpertParams:
 
     def __post_init__(self) -> None:
         check.nested_dataclasses(self)
-
-    @classmethod
-    def legacy(cls) -> ExpertParams:
-        """The experts before tight plans were supported: RRT* on 4 px cells with the fixed 8 px margin
-        (relaxed to 4 and 0 px in narrow places). Kept for before/after figures on the same plans."""
-        return cls(
-            grid=GridParams(cell=4, coarse_cell=4, adaptive_margin=False, planner="rrt"),
-            follower=FollowerParams(min_lookahead=24.0),
-            frontier=FrontierParams(interface=False),
-        )

@@ -3,9 +3,8 @@
 Example: ``lerobot-matt perf experts --map $MAPS/evaluation_map.png --episodes 20 --json``
 (``$MAPS``: the paper's floor plans, if you have them).
 Each ``--map`` is a map spec (``procedural-tight:SEED``, a ``.png``, ...); seeds are ``--seed + i``.
-``--params default,legacy`` runs the current and the legacy experts on the same episodes (the legacy
-rows are labelled ``NAME@legacy``). Fallbacks are counted per kind; one warning per run names the first
-episode with more than 1 fallback per 100 decisions.
+Fallbacks are counted per kind; one warning per run names the first episode with more than 1 fallback
+per 100 decisions.
 """
 
 from __future__ import annotations
@@ -96,24 +95,18 @@ def summarise(stats: list[Any]) -> dict[str, Any]:
     }
 
 
-_WORKER_CACHE: dict[tuple[str, str, str, str, str, int], tuple[Any, Any]] = {}
-PARAM_SETS = ("default", "legacy")
+_WORKER_CACHE: dict[tuple[str, str, str, str, int], tuple[Any, Any]] = {}
 
 
-def _label(name: str, param_set: str) -> str:
-    return name if param_set == "default" else f"{name}@{param_set}"
-
-
-def _episode(job: tuple[str, str, str, int, int, str, str]) -> Any:
+def _episode(job: tuple[str, str, int, int, str, str]) -> Any:
     """One episode; env and expert are cached per process (the expert builds its OMPL objects lazily)."""
-    from lerobot_matt.dataset_builders.experts import ExpertParams, make_expert
+    from lerobot_matt.dataset_builders.experts import make_expert
     from lerobot_matt.dataset_builders.experts.expert_episode import run_expert_episode
 
-    map_spec, name, param_set, seed, steps, preset, backend = job
-    key = (map_spec, name, param_set, preset, backend, steps)
+    map_spec, name, seed, steps, preset, backend = job
+    key = (map_spec, name, preset, backend, steps)
     if key not in _WORKER_CACHE:
-        params = ExpertParams.legacy() if param_set == "legacy" else ExpertParams()
-        _WORKER_CACHE[key] = (_env_factory(backend, map_spec, preset, steps), make_expert(name, params))
+        _WORKER_CACHE[key] = (_env_factory(backend, map_spec, preset, steps), make_expert(name))
     env, expert = _WORKER_CACHE[key]
     return run_expert_episode(expert, env, seed, steps, map_name=map_spec)
 
@@ -127,14 +120,6 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_matt.dataset_builders.experts.fallback_report import FallbackReport
 
     names = [n.strip() for n in args.experts.split(",") if n.strip()]
-    param_sets = [n.strip() for n in args.params.split(",") if n.strip()]
-    bad = sorted(set(param_sets) - set(PARAM_SETS))
-    if bad or not param_sets:
-        print(
-            f"[perf experts] --params must list names from {PARAM_SETS}, got {args.params!r}", file=sys.stderr
-        )
-        return 2
-    labels = [(n, ps) for ps in param_sets for n in names]
     result: dict[str, Any] = {
         "maps": args.map,
         "episodes_per_map": args.episodes,
@@ -143,14 +128,13 @@ def run(args: argparse.Namespace) -> int:
         "preset": args.preset,
         "backend": args.backend,
         "workers": args.workers,
-        "params": param_sets,
         "experts": {},
         "per_map": {},
     }
     jobs = [
-        (m, n, ps, args.seed + i, args.steps, args.preset, args.backend)
+        (m, n, args.seed + i, args.steps, args.preset, args.backend)
         for m in args.map
-        for n, ps in labels
+        for n in names
         for i in range(args.episodes)
     ]
     report = FallbackReport()
@@ -168,22 +152,20 @@ def run(args: argparse.Namespace) -> int:
                     stats.append(st)
                     bar.update(1)
     for st, job in zip(stats, jobs, strict=True):
-        report.add(f"{_label(job[1], job[2])} on {job[0]} seed {job[3]}", st.fallback_counts, st.decisions)
+        report.add(f"{job[1]} on {job[0]} seed {job[2]}", st.fallback_counts, st.decisions)
     result["fallback_counts"] = report.counts
     lists = ("rrt_ms", "rrt_cpu_ms", "search_cpu_ms")
     for m in args.map:
         result["per_map"][m] = {}
-        for n, ps in labels:
-            sel = [s for s, j in zip(stats, jobs, strict=True) if j[0] == m and j[1:3] == (n, ps)]
-            result["per_map"][m][_label(n, ps)] = summarise(sel)
+        for n in names:
+            sel = [s for s, j in zip(stats, jobs, strict=True) if j[0] == m and j[1] == n]
+            result["per_map"][m][n] = summarise(sel)
             if args.per_episode:
-                result["per_map"][m][_label(n, ps)]["episodes_detail"] = [
+                result["per_map"][m][n]["episodes_detail"] = [
                     {k: v for k, v in dataclasses.asdict(s).items() if k not in lists} for s in sel
                 ]
-    for n, ps in labels:
-        result["experts"][_label(n, ps)] = summarise(
-            [s for s, j in zip(stats, jobs, strict=True) if j[1:3] == (n, ps)]
-        )
+    for n in names:
+        result["experts"][n] = summarise([s for s, j in zip(stats, jobs, strict=True) if j[1] == n])
     print_result(result, args.json, lambda: _lines(result))
     return 0
 
@@ -208,11 +190,6 @@ def register(subparsers: Any) -> None:
     p.add_argument("--steps", type=int, default=1000)
     p.add_argument("--seed", type=int, default=57)
     p.add_argument("--experts", default="frontier,uncertainty,time")
-    p.add_argument(
-        "--params",
-        default="default",
-        help="expert parameter sets, comma-separated: default (current), legacy (before tight plans)",
-    )
     p.add_argument(
         "--preset",
         choices=("paper", "reference"),

@@ -35,12 +35,12 @@ def test_perf_experts_json(capsys) -> None:
     assert out["experts"]["frontier"]["track_fraction"] == 0.0
 
 
-def test_perf_experts_old_and_new_on_the_same_episodes_count_fallbacks(capsys, caplog) -> None:
+def test_perf_experts_counts_fallbacks_per_kind(capsys, caplog) -> None:
     argv = ["perf", "experts", "--map", "procedural-maze:3", "--episodes", "1", "--steps", "80"]
-    argv += ["--experts", "frontier", "--params", "default,legacy", "--backend", "world", "--json", "--quiet"]
+    argv += ["--experts", "frontier", "--backend", "world", "--json", "--quiet"]
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out["experts"]) == {"frontier", "frontier@legacy"}
+    assert set(out["experts"]) == {"frontier"}
     total: dict[str, int] = {}
     for s in out["experts"].values():
         assert s["episodes"] == 1 and s["collisions"] == 0
@@ -49,16 +49,9 @@ def test_perf_experts_old_and_new_on_the_same_episodes_count_fallbacks(capsys, c
             total[kind] = total.get(kind, 0) + n
         assert "search_cpu_ms_median" in s and "fallbacks_per_100_decisions" in s
     assert out["fallback_counts"] == dict(sorted(total.items()))
-    # The grid planner searches; the legacy RRT* does not.
-    assert out["experts"]["frontier"]["searches"] > 0 == out["experts"]["frontier@legacy"]["searches"]
+    assert out["experts"]["frontier"]["searches"] > 0  # the grid planner searches
     # No fallback reaches the console at WARNING except the one abnormal-rate line per run.
     warnings = [r for r in caplog.records if r.levelname == "WARNING" and "fallback" in r.getMessage()]
     assert len(warnings) <= 1
     if warnings:
         assert "procedural-maze:3 seed 57" in warnings[0].getMessage()
-
-
-def test_perf_experts_rejects_an_unknown_parameter_set(capsys) -> None:
-    argv = ["perf", "experts", "--map", "procedural:5", "--params", "newest", "--quiet"]
-    assert main(argv) == 2
-    assert "--params" in capsys.readouterr().err

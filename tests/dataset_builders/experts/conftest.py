@@ -11,8 +11,16 @@ import pytest
 
 from lerobot_matt.dataset_builders.experts import ExpertParams
 from lerobot_matt.dataset_builders.experts.grid import PlanningGrid
+from lerobot_matt.dataset_builders.experts.params import FollowerParams, FrontierParams, GridParams
 
 MAPS_DIR = Path(__file__).resolve().parents[3] / ".." / "shared" / "maps"
+# Fixed erosion levels (the 8 px margin relaxed to 4 and 0 px), RRT* on 4 px cells and the frontier test
+# without the interface: the code paths the adaptive-margin defaults do not take.
+FIXED_MARGIN = ExpertParams(
+    grid=GridParams(cell=4, coarse_cell=4, adaptive_margin=False, planner="rrt"),
+    follower=FollowerParams(min_lookahead=24.0),
+    frontier=FrontierParams(interface=False),
+)
 
 
 def _dist(free: np.ndarray) -> np.ndarray:

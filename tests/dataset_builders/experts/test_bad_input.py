@@ -9,6 +9,8 @@ import pytest
 from lerobot_matt.dataset_builders.experts import ExpertParams, ExpertView, make_expert
 from lerobot_matt.dataset_builders.experts.navigator import Navigator
 
+from .conftest import FIXED_MARGIN
+
 NAV_LOGGER = "lerobot_matt.dataset_builders.experts.navigator"
 
 
@@ -64,10 +66,10 @@ def test_bad_starts_fall_back(make_grid, caplog, start: tuple, warning: str) -> 
     _fell_back(nav, caplog, warning)
 
 
-@pytest.mark.parametrize("legacy", [False, True])
-def test_narrow_gap_spawn_gets_out(make_env, legacy: bool) -> None:
+@pytest.mark.parametrize("fixed_margin", [False, True])
+def test_narrow_gap_spawn_gets_out(make_env, fixed_margin: bool) -> None:
     """Agent spawned in a corridor narrower than the safety margin: it gets out without collisions
-    (legacy: on a relaxed level; adaptive margin: the footprint grid holds the corridor)."""
+    (fixed margins: on a relaxed level; adaptive margin: the footprint grid holds the corridor)."""
     env = make_env("gap")
     env.reset(seed=0)
     ws = env.unwrapped.world_state
@@ -76,7 +78,7 @@ def test_narrow_gap_spawn_gets_out(make_env, legacy: bool) -> None:
     env.unwrapped.world_state = ws = reset_world(
         env.occupancy, env.params, 0, robot_xy=(120.0, 80.0), robot_th=0.0
     )
-    expert = make_expert("frontier", ExpertParams.legacy() if legacy else None)
+    expert = make_expert("frontier", FIXED_MARGIN if fixed_margin else None)
     expert.reset(env.occupancy, env.params, np.random.default_rng(0))
     collisions = 0
     for _ in range(60):
@@ -87,7 +89,7 @@ def test_narrow_gap_spawn_gets_out(make_env, legacy: bool) -> None:
     assert collisions == 0
     assert expert.nav is not None
     counts = expert.nav.fallback_counts
-    assert (counts["relaxed-margin"] + counts["start-relaxed"] > 0) == legacy
+    assert (counts["relaxed-margin"] + counts["start-relaxed"] > 0) == fixed_margin
     assert abs(ws.pose[0] - 120.0) > 8.0  # it left the gap (the wall spans x = 116..124)
 
 

@@ -8,11 +8,11 @@ from lerobot_matt.dataset_builders.experts.grid import PlanningGrid, choose_cell
 from lerobot_matt.dataset_builders.experts.grid_planner import GridPathPlanner
 from lerobot_matt.envs.world import load_map
 
-LEGACY = ExpertParams.legacy()
+from .conftest import FIXED_MARGIN
 
 
 def test_valid_cells_keep_footprint_plus_margin_clearance(make_grid) -> None:
-    g: PlanningGrid = make_grid("rooms", LEGACY)
+    g: PlanningGrid = make_grid("rooms", FIXED_MARGIN)
     lv = g.levels[0]
     assert lv.clearance == g.params.footprint_radius + g.params.safety_margin
     ys, xs = np.nonzero(lv.valid)
@@ -23,7 +23,7 @@ def test_valid_cells_keep_footprint_plus_margin_clearance(make_grid) -> None:
 
 
 def test_relaxed_levels_are_supersets(make_grid) -> None:
-    g = make_grid("gap", LEGACY)
+    g = make_grid("gap", FIXED_MARGIN)
     for a, b in zip(g.levels[:-1], g.levels[1:], strict=True):
         assert not (a.valid & ~b.valid).any()
         assert b.valid.sum() > a.valid.sum()
@@ -37,7 +37,7 @@ def test_components_door_vs_split(make_grid) -> None:
 
 
 def test_narrow_gap_connects_only_on_relaxed_levels(make_grid) -> None:
-    g = make_grid("gap", LEGACY)
+    g = make_grid("gap", FIXED_MARGIN)
     left, right = np.array([40.0, 80.0]), np.array([200.0, 80.0])
     assert g.component(0, left) != g.component(0, right)
     assert g.component(len(g.levels) - 1, left) == g.component(len(g.levels) - 1, right)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lerobot_matt.dataset_builders.experts import ExpertParams, ExpertView, make_expert
+from lerobot_matt.dataset_builders.experts import ExpertView, make_expert
 from lerobot_matt.dataset_builders.experts.expert_episode import WorldEnv, run_expert_episode
 from lerobot_matt.envs.world import (
     AgentParams,
@@ -22,6 +22,8 @@ from lerobot_matt.envs.world import (
     load_map,
     reset_world,
 )
+
+from .conftest import FIXED_MARGIN
 
 PRESETS = {
     "paper": AgentParams(collision_mode="block"),
@@ -63,10 +65,10 @@ def test_a_12px_corridor_is_traversed_without_collisions(preset: str) -> None:
     assert (known[:, 200:] & far_room).sum() > 0.8 * far_room.sum()
 
 
-def test_the_legacy_experts_stop_at_a_12px_corridor() -> None:
+def test_fixed_margin_experts_stop_at_a_12px_corridor() -> None:
     # The reason for the adaptive margin: footprint + a fixed 8 px margin needs 25 px of width.
     occ = _two_rooms(12)
-    known, collisions, _ = _explore(occ, PRESETS["paper"], (40.0, 70.0), 300, ExpertParams.legacy())
+    known, collisions, _ = _explore(occ, PRESETS["paper"], (40.0, 70.0), 300, FIXED_MARGIN)
     assert collisions == 0 and (known[:, 200:] & occ.free[:, 200:]).sum() < 0.3 * occ.free[:, 200:].sum()
 
 
