@@ -76,7 +76,7 @@ TABLE: dict[str, Entry] = {
         run=False,
         why=f"{SHORT} perf experts runs with both backends in docs/experts.md and docs/floor_plans.md",
     ),
-    "docs/benchmarks.md > Inference and training, 2026-12-14 (the cpu sizes now called `cpu_legacy`)": Entry(
+    "docs/benchmarks.md > Inference and training, 2026-12-14 (the old cpu sizes)": Entry(
         subs=(
             ("episodes=3, max_steps=300", "episodes=1, max_steps=16"),
             ("--repeats 7", "--repeats 1"),
@@ -163,6 +163,11 @@ TABLE: dict[str, Entry] = {
             ("for k in 0 1 2", "for k in 0 1"),
         ),
         expect=("outputs/spread/s1/results.md", "outputs/spread/default/results.md"),
+    ),
+    "docs/evaluation.md > What the policy cannot see (`info-gap`, `plot-explored`)": Entry(
+        subs=(("--seeds 57-76 --max-steps 1000", "--seeds 57-57 --max-steps 4"),),
+        fixtures=(("outputs/eval_reference", "eval_run"), ("outputs/spread/s1", "eval_run")),
+        expect=("outputs/info_gap/info_gap.json", "outputs/explored_over_time.png"),
     ),
     "docs/evaluation_in_lerobot.md > Getting them out of `lerobot-eval`": Entry(
         subs=(("--env.type=matt_tracking", "--env.type=matt_tracking --env.episode_length=4"), *LEROBOT_EVAL),
@@ -307,30 +312,9 @@ TABLE: dict[str, Entry] = {
     ),
     "docs/policy.md > 11. Safe-sampling settings, chosen on held-out plans": Entry(
         subs=(EVAL_6, ("--workers 2", "--workers 1")),
-        env=(("EXPLORE", "@matt_diff"), ("T03", "@matt_diff")),
+        env=(("T03", "@matt_diff"),),
         run=False,
         why=f"{SHORT} evaluate with tagged variants runs in docs/policy.md > 10.",
-    ),
-    "docs/policy.md > 12. Budget: 20 000 steps (`pretrained/matt_diff_cpu_20k`, a candidate)": Entry(
-        subs=(
-            ("--steps=20000 --batch_size=32 --num_workers=1", DIFF),
-            ("--log_freq=100", "--log_freq=1"),
-            ("--log-freq 100", "--log-freq 1 --windows 2 --batch-size 2"),
-        ),
-        run=False,
-        why=f"{SHORT} the same training and val-loss run in docs/policy.md > 4. (tee still writes the log)",
-    ),
-    "docs/policy.md > 13. Expert conditioning (`--policy.expert_conditioning`, off by default)": Entry(
-        subs=(
-            ("--steps=10000 --batch_size=32 --num_workers=1", DIFF),
-            ("--log_freq=100", "--log_freq=1"),
-            ("--log-freq 100", "--log-freq 1 --windows 2 --batch-size 2"),
-            EVAL_6,
-            ("--workers 2", "--workers 1"),
-        ),
-        env=(("NULL", "@matt_diff"), ("FRONTIER", "@matt_diff"), ("TIME", "@matt_diff")),
-        run=False,
-        why=f"{SHORT} the same training and val-loss run in docs/policy.md > 4., tagged evaluate in 10.",
     ),
     "docs/scaling.md > Recipe: N machines, the Hub as meeting point": Entry(
         run=False,

@@ -59,17 +59,6 @@ def test_shipped_model_is_small_and_complete() -> None:
     assert (config["safe_momentum"], config["safe_max_step_px"]) == (0.5, 10.0)
 
 
-def test_20k_candidate_loads_with_the_shipped_sampling_settings() -> None:
-    # The 20 000-step model of docs/policy.md section 12: a candidate to ship, not the shipped model.
-    from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
-
-    root = SHIPPED_MATT_DIFF.parent / "matt_diff_cpu_20k"
-    assert sum(p.stat().st_size for p in root.iterdir()) <= 20 * 2**20
-    cfg = MattDiffPolicy.from_pretrained(root).config
-    assert (cfg.sample_temperature, cfg.safe_sample_temperature) == (0.15, 1.0)
-    assert cfg.fast_kernels and cfg.safe_sampling and (cfg.safe_momentum, cfg.safe_max_step_px) == (0.5, 10.0)
-
-
 def _env_frames() -> dict[str, np.ndarray]:
     """Raw observations (state, T_o = 2 frames, ...) of ``OPEN_LOOP_STATES``: what the env hands a policy."""
     from lerobot_matt.evaluation.env_factory import make_eval_env

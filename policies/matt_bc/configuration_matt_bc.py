@@ -5,7 +5,8 @@ of ``MattEncoderFields``, so a matt_diff flag such as ``--policy.map_n_layers=4`
 deterministic MLP head replaces the diffusion U-Net. Tensor contract (B batch, T_o = ``n_obs_steps``,
 H = ``horizon``): inputs ``observation.* (B, T_o, ...)`` as for matt_diff, training target
 ``action (B, H, 2)`` starting at the current step; inference executes ``n_action_steps`` of each chunk.
-The defaults are the ``cpu`` preset.
+The defaults are the ``cpu`` preset. ``config_version``: the saved-config format (an older save loads
+through ``policies/matt_diff/config_migration.py``).
 """
 
 from __future__ import annotations
@@ -17,13 +18,15 @@ from lerobot.optim import AdamWConfig
 from lerobot.optim.schedulers import DiffuserSchedulerConfig
 
 from lerobot_matt.envs.world import validation as check
+from lerobot_matt.policies.matt_diff import config_migration
+from lerobot_matt.policies.matt_diff.config_migration import VersionedConfig
 from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
 from lerobot_matt.policies.matt_diff.features import ACTION_DIM, OBSERVATION_KEYS
 
 
 @PreTrainedConfig.register_subclass("matt_bc")
 @dataclass
-class MattBcConfig(MattEncoderFields, PreTrainedConfig):
+class MattBcConfig(MattEncoderFields, VersionedConfig, PreTrainedConfig):
     """BC policy configuration.
 
     Horizons: ``n_obs_steps`` frames of history (T_o), ``horizon`` actions regressed per chunk (from the
@@ -71,6 +74,7 @@ class MattBcConfig(MattEncoderFields, PreTrainedConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        self.check_config_version()
         # The executed actions start at the current step, the first of the regressed chunk.
         check.chunk_horizons("MattBcConfig", self.n_obs_steps, self.horizon, self.n_action_steps, 0)
         if not self.head_hidden_dims or any(
@@ -115,3 +119,6 @@ class MattBcConfig(MattEncoderFields, PreTrainedConfig):
 
     def get_scheduler_preset(self) -> DiffuserSchedulerConfig:
         return DiffuserSchedulerConfig(name=self.scheduler_name, num_warmup_steps=self.scheduler_warmup_steps)
+
+
+config_migration.install()

@@ -1,5 +1,5 @@
 """Pre/post-processors of the BC baseline (found by LeRobot's factory by naming convention): the shared
-MATT pipeline of ``policies/matt_diff/normalization.py``. Actions are min-max normalised to [-1, 1], and
+MATT pipeline of ``policies/matt_diff/processor_matt_diff.py``. Actions are min-max normalised to [-1, 1], and
 BC's MSE is taken in those units."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import torch
 from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 
 from lerobot_matt.policies.matt_bc.configuration_matt_bc import MattBcConfig
-from lerobot_matt.policies.matt_diff.normalization import make_matt_pre_post_processors
+from lerobot_matt.policies.matt_diff.processor_matt_diff import make_matt_pre_post_processors
 
 
 def make_matt_bc_pre_post_processors(

@@ -6,7 +6,9 @@ beliefs, ``observation.target_mask (B, T_o, K)``, ``observation.ego_map (B, T_o,
 target ``action (B, horizon, 2)``; inference returns ``n_action_steps`` (= T_a) actions per chunk,
 starting at the current step. Paper: T_o = 6, horizon = 16, T_a = 4 (the ``paper`` preset).
 
-The defaults are the ``cpu`` preset (small enough to train on 2 CPU cores).
+The defaults are the recipe: the ``cpu`` preset (small enough to train on 2 CPU cores), with which the
+shipped model was trained and is sampled. ``config_version`` is the saved-config format; a config saved
+by an older version loads through ``config_migration.migrate``.
 """
 
 from __future__ import annotations
@@ -19,15 +21,16 @@ from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
 from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.fused_adam import FusedAdamConfig
+from lerobot_matt.policies.matt_diff import config_migration
+from lerobot_matt.policies.matt_diff.config_migration import VersionedConfig
 from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
-from lerobot_matt.policies.matt_diff.expert_conditioning import resolve_expert
 from lerobot_matt.policies.matt_diff.features import OBSERVATION_KEYS
-from lerobot_matt.policies.matt_diff.safe_sampling import TIE_BREAKS, SafetyDynamics
+from lerobot_matt.policies.matt_diff.safe_sampling import SafetyDynamics
 
 
 @PreTrainedConfig.register_subclass("matt_diff")
 @dataclass
-class MattDiffConfig(MattEncoderFields, DiffusionConfig):
+class MattDiffConfig(MattEncoderFields, VersionedConfig, DiffusionConfig):
     """MATT-Diff policy configuration (inherits the U-Net, scheduler and optimiser fields of diffusion).
 
     Encoder fields (``use_map_encoder``, ``map_*``, ``target_*``, ``cond_dim``) and ``validate_features``:
@@ -59,12 +62,12 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     num_inference_steps: int | None = 10
     # Scale of the initial noise of each draw (1 = LeRobot's sampler; 0 = one deterministic chunk per
     # observation). With DDIM (eta = 0) this is all the sampling randomness; DDPM still adds its per-step
-    # noise. Lower values keep the draws near the conditional's densest modes. Beyond the paper.
-    sample_temperature: float = 1.0
-    # The temperature of safe sampling's candidate draws (None = sample_temperature). One draw that is
-    # executed as it comes wants to stay near the densest mode; candidates to choose among want spread
-    # (the shipped model: 0.15 plain, 1.0 for the candidates; docs/policy.md sections 10-11).
-    safe_sample_temperature: float | None = None
+    # noise. Lower values keep the draws near the conditional's densest modes (0.15 was chosen for the
+    # shipped model on held-out plans; the paper preset keeps 1). Beyond the paper.
+    sample_temperature: float = 0.15
+    # The temperature of safe sampling's candidate draws: one draw that is executed as it comes wants to
+    # stay near the densest mode, candidates to choose among want spread (docs/policy.md sections 10-11).
+    safe_sample_temperature: float = 1.0
 
     # The ego maps of only the latest map_obs_steps observation steps are encoded (None = all T_o, the
     # paper); older steps keep their targets and poses, their map is a learned embedding.
@@ -86,50 +89,28 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
     # The distance to the nearest obstacle in each of clearance_sectors directions within
     # clearance_range_cells of the current ego map (encoders/clearance.py) joins the U-Net conditioning:
     # the map tokens are coarser than the few px by which the footprint clears a wall. Beyond the paper.
-    # Off by default so that configs saved before the field load unchanged; on in the presets.
-    clearance_input: bool = False
+    clearance_input: bool = True
     clearance_sectors: int = 16
     clearance_range_cells: int = 20
 
     # Safe sampling (policies/matt_diff/safe_sampling.py): draw safe_n_candidates chunks in one batched
     # pass and execute the one with the best swept clearance in the observation's own ego map (capped
-    # at safe_comfort_px, ties by safe_tie_break); stop-and-turn when none clears. The dynamics fields
+    # at safe_comfort_px; among ties the one that keeps the agent's direction of motion); stop-and-turn
+    # when none clears. The dynamics fields
     # (None = read from the training dataset's provenance, meta/matt_build.json) are what the chunk's
     # motion is predicted with. Beyond the paper, which names constrained inference as future work.
     safe_sampling: bool = True
     safe_n_candidates: int = 8
     safe_comfort_px: float = 10.0
-    # Among the candidates that tie at the comfort cap: "motion" (the one that keeps the agent's current
-    # direction; select_chunk), "draw" (the earliest, the policy's own sample: the only rule before
-    # this field existed; a config saved without it loads with "motion") or "explore" (the one ending
-    # in the least explored part of the ego map).
-    safe_tie_break: str = "motion"
     safe_margin_px: float = 0.5
-    # Also require clearance along the path without momentum (SafetyDynamics.robust_momentum), so that
-    # one config stays clear in an env whose dynamics lack the training data's momentum (the paper
-    # protocol). Off by default so that configs saved before the field load unchanged.
-    safe_robust_momentum: bool = False
     # Predict a chunk's motion with the momentum identified online from the observed poses and the
     # executed commands (momentum_estimate.py; safe_momentum is then the prior), so that one config
     # matches the dynamics of the env it runs in (the paper protocol has none, the training data 0.5).
-    # Off by default so that configs saved before the field load unchanged; on in the presets.
-    safe_identify_momentum: bool = False
+    safe_identify_momentum: bool = True
     safe_max_step_px: float | None = None
     safe_momentum: float | None = None
     safe_footprint_px: float | None = None
     safe_px_per_cell: float | None = None
-
-    # Expert conditioning (expert_conditioning.py; beyond the paper, whose policy picks the experts' modes
-    # by itself): an embedding of the expert that drove each training episode (the dataset's tasks, read
-    # into expert_names when the policy is built for training) joins the U-Net conditioning, replaced by
-    # a null embedding with probability expert_dropout so that the model also samples unconditioned.
-    # At inference: inference_expert (a name or a unique prefix, e.g. "frontier"), else the observation's
-    # task if it names an expert, else the null embedding. Off by default.
-    expert_conditioning: bool = False
-    expert_names: tuple[str, ...] = ()
-    expert_dropout: float = 0.2
-    expert_embed_dim: int = 16
-    inference_expert: str | None = None
 
     # Actions are already fractions of max_step in [-1, 1] (the env's action space), so they are not
     # normalised: per-axis min-max stats would shift and scale x and y differently, and the agent-frame
@@ -156,6 +137,7 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        self.check_config_version()
         # The executed actions start at the current step, index T_o - 1 of the sampled trajectory.
         check.chunk_horizons(
             "MattDiffConfig", self.n_obs_steps, self.horizon, self.n_action_steps, self.n_obs_steps - 1
@@ -179,21 +161,12 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
         check.each_field(self, check.positive, "safe_n_candidates", "safe_comfort_px", "motion_scale_px")
         check.each_field(self, check.positive_int, "clearance_sectors", "clearance_range_cells")
         check.non_negative("MattDiffConfig", "sample_temperature", self.sample_temperature)
-        if self.safe_sample_temperature is not None:
-            check.non_negative("MattDiffConfig", "safe_sample_temperature", self.safe_sample_temperature)
+        check.non_negative("MattDiffConfig", "safe_sample_temperature", self.safe_sample_temperature)
         if self.clearance_input and not self.use_map_encoder:
             raise ValueError(
                 "MattDiffConfig.clearance_input reads the ego map, which use_map_encoder=False does not: "
                 "set clearance_input=False (--policy.clearance_input=false) for the no-map model"
             )
-        check.one_of("MattDiffConfig", "safe_tie_break", self.safe_tie_break, TIE_BREAKS)
-        check.each_field(self, check.positive_int, "expert_embed_dim")
-        check.in_range("MattDiffConfig", "expert_dropout", self.expert_dropout, 0.0, 1.0, high_open=True)
-        self.expert_names = tuple(self.expert_names)
-        if len(set(self.expert_names)) != len(self.expert_names):
-            raise ValueError(f"MattDiffConfig.expert_names={list(self.expert_names)} must be distinct")
-        if self.expert_conditioning:
-            self._check_inference_expert()
         if self.safe_dynamics_known:
             self.safety_dynamics()  # validates the values, naming the field
         if self.egocentric_actions and self.clip_sample and self.clip_sample_range < 2**0.5:
@@ -246,7 +219,6 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
                 px_per_cell=float(self.safe_px_per_cell),  # type: ignore[arg-type]
                 ego_size=self.map_size,
                 margin_px=self.safe_margin_px,
-                robust_momentum=self.safe_robust_momentum,
             )
         except ValueError as exc:
             raise ValueError(f"MattDiffConfig.safe_*: {exc}") from None
@@ -262,13 +234,6 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
         )
 
     @property
-    def candidate_temperature(self) -> float:
-        """The initial-noise scale of safe sampling's candidates."""
-        if self.safe_sample_temperature is None:
-            return self.sample_temperature
-        return self.safe_sample_temperature
-
-    @property
     def motion_dim(self) -> int:
         """Width of the ego-motion conditioning: 3 per earlier observation step (0 when off)."""
         return 3 * (self.n_obs_steps - 1) if self.motion_input else 0
@@ -279,23 +244,9 @@ class MattDiffConfig(MattEncoderFields, DiffusionConfig):
         return self.clearance_sectors if self.clearance_input else 0
 
     @property
-    def expert_dim(self) -> int:
-        """Width of the expert-conditioning embedding (0 when off)."""
-        return self.expert_embed_dim if self.expert_conditioning else 0
-
-    @property
     def global_cond_dim(self) -> int:
-        """Width of the U-Net's global conditioning: T_o * cond_dim + motion_dim + clearance_dim +
-        expert_dim."""
-        return self.n_obs_steps * self.cond_dim + self.motion_dim + self.clearance_dim + self.expert_dim
+        """Width of the U-Net's global conditioning: T_o * cond_dim + motion_dim + clearance_dim."""
+        return self.n_obs_steps * self.cond_dim + self.motion_dim + self.clearance_dim
 
-    def set_expert_names_from_tasks(self, tasks: list[str]) -> None:
-        """Fill ``expert_names`` from a dataset's tasks (in the dataset's order)."""
-        if not self.expert_names:
-            self.expert_names = tuple(tasks)
-        self._check_inference_expert()
 
-    def _check_inference_expert(self) -> None:
-        """``inference_expert`` names one of ``expert_names`` (once they are known); the error names both."""
-        if self.expert_names and self.inference_expert is not None:
-            resolve_expert(self.inference_expert, self.expert_names)
+config_migration.install()

@@ -1,4 +1,4 @@
-"""Mish from one exponential, with a precomputed derivative (``MattDiffConfig.fast_kernels``).
+"""Mish from one exponential, with a precomputed derivative (``MattDiffModel`` swaps it into the U-Net).
 
 LeRobot's U-Net applies ``nn.Mish`` 13 times per denoising pass. On CPU torch computes it as
 ``x * tanh(softplus(x))`` with two slow transcendental kernels: 0.33 ms forward and 0.79 ms forward +

@@ -46,7 +46,6 @@ from lerobot_matt.policies.matt_diff.encoders.egocentric import (
     ego_motion,
     world_to_agent_vectors,
 )
-from lerobot_matt.policies.matt_diff.expert_conditioning import ExpertEmbedding, expert_index
 from lerobot_matt.policies.matt_diff.fast_mish import replace_mish
 from lerobot_matt.policies.matt_diff.features import (
     OBS_EGO_MAP,
@@ -77,16 +76,8 @@ class MattDiffModel(DiffusionModel):
         self.config = config
         self.frame_encoder = FrameEncoder(config.frame_encoder_config())
         self.unet = DiffusionConditionalUnet1d(config, global_cond_dim=config.global_cond_dim)
-        self.expert_embedding: ExpertEmbedding | None = None
-        if config.expert_conditioning:
-            if not config.expert_names:
-                raise ValueError(
-                    "MattDiffConfig.expert_conditioning needs expert_names: they are read from the training "
-                    "dataset's tasks, or set them (--policy.expert_names)"
-                )
-            self.expert_embedding = ExpertEmbedding(len(config.expert_names), config.expert_embed_dim)
-        if config.fast_kernels:
-            replace_mish(self.unet)
+        # The same Mish with less CPU work (fast_mish.py; no parameters, the state dict is unchanged).
+        replace_mish(self.unet)
         if config.compile_model:
             self.unet = torch.compile(self.unet, mode=config.compile_mode)  # type: ignore[assignment]
         self.noise_scheduler = _make_noise_scheduler(
@@ -158,28 +149,9 @@ class MattDiffModel(DiffusionModel):
                 z_map = torch.cat([z_map.new_zeros(b, t - k, z_map.shape[-1]), z_map], dim=1)
         return self.fuse_window(z_map, z_target)
 
-    def expert_index(self, batch: dict) -> Tensor | None:
-        """The expert index (B,) of a batch (its ``task`` strings; dropout in training), None when off."""
-        cfg = self.config
-        if self.expert_embedding is None:
-            return None
-        state = batch[OBS_STATE]
-        return expert_index(
-            batch.get("task"),
-            cfg.expert_names,
-            state.shape[0],
-            state.device,
-            fixed=cfg.inference_expert,
-            training=self.training,
-            dropout=cfg.expert_dropout,
-        )
-
-    def global_conditioning(
-        self, cond: Tensor, poses: Tensor, ego_map: Tensor | None, expert: Tensor | None = None
-    ) -> Tensor:
+    def global_conditioning(self, cond: Tensor, poses: Tensor, ego_map: Tensor | None) -> Tensor:
         """cond (B, T_o, D) embeddings, poses (B, T_o, 3), ego_map (B, 4, S, S) of the current frame
-        (read only with ``clearance_input``; None is allowed without it), expert (B,) indices (read only
-        with ``expert_conditioning``; None = the null embedding) -> o_t (B, T_o * D + M)."""
+        (read only with ``clearance_input``; None is allowed without it) -> o_t (B, T_o * D + M)."""
         cfg = self.config
         n_obs = cfg.n_obs_steps
         if cond.shape[1] != n_obs or poses.shape[1] != n_obs:
@@ -193,16 +165,12 @@ class MattDiffModel(DiffusionModel):
             if ego_map is None:
                 raise ValueError(f"MattDiff: clearance_input needs the current frame's {OBS_EGO_MAP}")
             parts.append(clearance_scan(ego_map, cfg.clearance_sectors, cfg.clearance_range_cells))
-        if self.expert_embedding is not None:
-            if expert is None:
-                expert = torch.full((cond.shape[0],), self.expert_embedding.n_experts, device=cond.device)
-            parts.append(self.expert_embedding(expert))  # (B, X)
         return torch.cat(parts, dim=-1) if len(parts) > 1 else parts[0]
 
     def _prepare_global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
         """o_t from a batch of windows: (B, T_o * D + M)."""
         return self.global_conditioning(
-            self.encode_observations(batch), batch[OBS_STATE], _current_map(batch), self.expert_index(batch)
+            self.encode_observations(batch), batch[OBS_STATE], _current_map(batch)
         )
 
     def sample_trajectories(
@@ -213,15 +181,14 @@ class MattDiffModel(DiffusionModel):
         noise: Tensor | None = None,
         n_samples: int = 1,
         temperature: float | None = None,
-        expert: Tensor | None = None,
     ) -> Tensor:
         """cond (B, T_o, D), poses (B, T_o, 3), ego_map (B, 4, S, S) of the current frame (needed with
         ``clearance_input``) -> world-frame action trajectories (B, S, horizon, 2) (normalised),
         S = ``n_samples`` independent draws in one batched denoising pass; ``noise`` (B * S, horizon, 2)
         fixes the draws (used as given); otherwise it is standard normal times ``temperature``
-        (None = ``sample_temperature``); expert (B,) the expert indices (``expert_conditioning``)."""
+        (None = ``sample_temperature``)."""
         b = cond.shape[0]
-        global_cond = self.global_conditioning(cond, poses, ego_map, expert)  # (B, G)
+        global_cond = self.global_conditioning(cond, poses, ego_map)  # (B, G)
         global_cond = repeat(global_cond, "b g -> (b s) g", s=n_samples)
         scale = self.config.sample_temperature if temperature is None else temperature
         if noise is None and scale != 1.0:  # at 1 LeRobot's sampler draws the noise itself
@@ -244,19 +211,16 @@ class MattDiffModel(DiffusionModel):
         poses: Tensor,
         ego_map: Tensor | None = None,
         noise: Tensor | None = None,
-        expert: Tensor | None = None,
     ) -> Tensor:
-        """cond (B, T_o, D), poses (B, T_o, 3), ego_map (B, 4, S, S) of the current frame, expert (B,) ->
+        """cond (B, T_o, D), poses (B, T_o, 3), ego_map (B, 4, S, S) of the current frame ->
         world-frame actions (B, T_a, 2) for steps t .. t+T_a-1 (normalised)."""
-        trajectories = self.sample_trajectories(cond, poses, ego_map, noise=noise, expert=expert)
+        trajectories = self.sample_trajectories(cond, poses, ego_map, noise=noise)
         return self.executed_slice(trajectories[:, 0])
 
     def generate_actions(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
         """Windows (B, T_o, ...) -> world-frame actions (B, T_a, 2) (normalised)."""
         cond = self.encode_observations(batch)  # (B, T_o, D)
-        return self.generate_actions_from_embeddings(
-            cond, batch[OBS_STATE], _current_map(batch), noise=noise, expert=self.expert_index(batch)
-        )
+        return self.generate_actions_from_embeddings(cond, batch[OBS_STATE], _current_map(batch), noise=noise)
 
     def compute_loss(self, batch: dict[str, Tensor]) -> Tensor:
         if self.config.egocentric_actions:
@@ -289,10 +253,6 @@ class MattDiffPolicy(DiffusionPolicy):
                 if env_params:
                     config.set_safety_dynamics_from_provenance(env_params)
             config.safety_dynamics()  # a clear error naming the fields when they are still unknown
-        if config.expert_conditioning and not config.expert_names:
-            tasks = getattr(kwargs.get("dataset_meta"), "tasks", None)
-            if tasks is not None:
-                config.set_expert_names_from_tasks([str(t) for t in tasks.index])
         self.config: MattDiffConfig = config
         # Per-policy counts of safe-sampling interventions since construction (never reset by reset()).
         self.safety_counters = SafetyCounters()
@@ -352,34 +312,23 @@ class MattDiffPolicy(DiffusionPolicy):
             window = self.diffusion.fuse_window(maps, targets)  # (B, T_o, D)
             poses = torch.stack(list(self._queues[OBS_STATE]), dim=1)  # (B, T_o, 3)
             ego_map = batch.get(OBS_EGO_MAP)  # (B, 4, S, S) the current frame
-            expert = self.diffusion.expert_index(batch)  # (B,) or None
             if self.config.safe_sampling:
-                actions = self._safe_chunk(window, poses, batch[OBS_EGO_MAP], noise, expert)
+                actions = self._safe_chunk(window, poses, batch[OBS_EGO_MAP], noise)
             else:
-                actions = self.diffusion.generate_actions_from_embeddings(
-                    window, poses, ego_map, noise=noise, expert=expert
-                )
+                actions = self.diffusion.generate_actions_from_embeddings(window, poses, ego_map, noise=noise)
             self._queues[ACTION].extend(actions.transpose(0, 1))
         action = self._queues[ACTION].popleft()
         if self._momentum is not None:
             self._momentum.executed(action)
         return action
 
-    def _safe_chunk(
-        self, window: Tensor, poses: Tensor, ego_map: Tensor, noise: Tensor | None, expert: Tensor | None
-    ) -> Tensor:
+    def _safe_chunk(self, window: Tensor, poses: Tensor, ego_map: Tensor, noise: Tensor | None) -> Tensor:
         """The executed chunk (B, T_a, 2) chosen among ``safe_n_candidates`` draws (one batched pass)."""
         cfg = self.config
         dyn = cfg.safety_dynamics()
         n = cfg.safe_n_candidates
         trajectories = self.diffusion.sample_trajectories(
-            window,
-            poses,
-            ego_map,
-            noise=noise,
-            n_samples=n,
-            temperature=cfg.candidate_temperature,
-            expert=expert,
+            window, poses, ego_map, noise=noise, n_samples=n, temperature=cfg.safe_sample_temperature
         )
         candidates = self.diffusion.executed_slice(trajectories)  # (B, N, T_a, 2)
         # The agent's own velocity from the observed poses (zero at an episode start, T_o = 1).
@@ -395,7 +344,6 @@ class MattDiffPolicy(DiffusionPolicy):
             dyn,
             cfg.safe_comfort_px,
             self.safety_counters,
-            cfg.safe_tie_break,
             momentum,
         )
 

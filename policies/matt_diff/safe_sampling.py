@@ -16,13 +16,11 @@ A chunk's motion is predicted with the training data's momentum (``SafetyDynamic
 (``momentum_estimate.MomentumEstimate``).
 
 Invariants: a chunk is *clear* when every swept point keeps ``required_clearance_px`` to every obstacle
-cell centre (with ``robust_momentum``, along the path predicted with and without momentum); the
-executed chunk is clear whenever any candidate is; the fallback (brake, then creep towards the most
-open direction) is used only when none is.
+cell centre; the executed chunk is clear whenever any candidate is; the fallback (brake, then creep
+towards the most open direction) is used only when none is.
 Among the candidates whose clearance reaches ``comfort_px`` (far from walls: all of them) the one that
-keeps the agent's direction of motion is executed (``safe_tie_break="motion"``), so the agent does not
-switch between the policy's modes from one chunk to the next, or the one that ends in the least explored
-part of the ego map (``"explore"``); a choice among equally clear chunks is not counted as an
+keeps the agent's direction of motion is executed, so the agent does not switch between the policy's
+modes from one chunk to the next; a choice among equally clear chunks is not counted as an
 intervention.
 
 Shapes: B batch, N candidates, T_a executed steps, P swept points per chunk, M obstacle cells.
@@ -31,7 +29,7 @@ Shapes: B batch, N candidates, T_a executed steps, P swept points per chunk, M o
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import torch
 from einops import rearrange
@@ -56,9 +54,6 @@ class SafetyDynamics:
     max_step_px: px per unit of normalised action. momentum: v = m v_prev + (1 - m) a.
     footprint_px: side of the square footprint. px_per_cell / ego_size: the ego map's geometry.
     margin_px: clearance kept beyond the footprint's circumscribed disc and the cell size.
-    robust_momentum: a chunk must also be clear when it moves without momentum (v = a), as in an env
-        whose dynamics differ from the training data's (the paper protocol has none): with momentum the
-        agent lags its commands, so a chunk that stops short of a wall with it can reach the wall without.
     """
 
     max_step_px: float
@@ -67,7 +62,6 @@ class SafetyDynamics:
     px_per_cell: float = 2.0
     ego_size: int = 128
     margin_px: float = 0.5
-    robust_momentum: bool = False
 
     def __post_init__(self) -> None:
         check.each_field(self, check.positive, "max_step_px", "footprint_px", "px_per_cell")
@@ -78,14 +72,6 @@ class SafetyDynamics:
     def required_clearance_px(self) -> float:
         """Disc around the footprint + half a cell (an obstacle cell's extent) + the margin."""
         return self.footprint_px / math.sqrt(2.0) + self.px_per_cell / 2.0 + self.margin_px
-
-
-# How select_chunk chooses among equally clear candidates (MattDiffConfig.safe_tie_break).
-TIE_BREAKS = ("motion", "draw", "explore")
-# "explore": the half side [px] of the square around a chunk's end point whose unexplored share is scored
-# (about the FoV's reach in a few steps), and the weight of the motion term that keeps the choice coherent.
-EXPLORE_WINDOW_PX = 32.0
-EXPLORE_MOTION_WEIGHT = 0.1
 
 
 def obstacle_offsets(ego_map: Tensor, dyn: SafetyDynamics, reach_px: float) -> list[Tensor]:
@@ -171,33 +157,6 @@ def fallback_chunk(
     return out
 
 
-def unexplored_share(ends: Tensor, pose: Tensor, ego_map: Tensor, dyn: SafetyDynamics) -> Tensor:
-    """ends (B, N, 2) world px, pose (B, 3), ego_map (B, C, S, S) -> (B, N) in [0, 1]: the share of
-    unexplored-free cells (channel 1) among the free cells in the square of half side
-    ``EXPLORE_WINDOW_PX`` around each end point (0 where it holds no free cell). A box sum over an
-    integral image: four lookups per end point, whatever the window."""
-    b, n, _ = ends.shape
-    s, p = dyn.ego_size, dyn.px_per_cell
-    free = free_cells(ego_map).to(ends.dtype)  # (B, S, S)
-    unexplored = (ego_map[:, 1] > 0).to(ends.dtype)  # (B, S, S)
-    both = torch.stack([free, unexplored], dim=1)  # (B, 2, S, S)
-    integral = torch.nn.functional.pad(both.cumsum(-1).cumsum(-2), (1, 0, 1, 0))  # (B, 2, S+1, S+1)
-    local = world_to_agent_points(ends, pose)  # (B, N, 2): u along the heading (column), v across (row)
-    cell = (local + s * p / 2) / p  # (B, N, 2) fractional (column, row)
-    half = EXPLORE_WINDOW_PX / p
-    lo = (cell - half).round().clamp(0, s).long()  # (B, N, 2)
-    hi = (cell + half).round().clamp(0, s).long()
-    flat = rearrange(integral, "b k r c -> b k (r c)")
-    width = s + 1
-
-    def at(r: Tensor, c: Tensor) -> Tensor:  # (B, N) -> (B, 2, N)
-        return flat.gather(2, (r * width + c)[:, None, :].expand(b, 2, n))
-
-    box = at(hi[..., 1], hi[..., 0]) - at(lo[..., 1], hi[..., 0]) - at(hi[..., 1], lo[..., 0])
-    box = box + at(lo[..., 1], lo[..., 0])  # (B, 2, N): free, unexplored cell counts
-    return box[:, 1] / box[:, 0].clamp(min=1.0)
-
-
 @dataclass
 class SafetyCounters:
     """Chunks sampled, chunks where the first draw was not clear and another clear one was executed,
@@ -220,43 +179,27 @@ def select_chunk(
     dyn: SafetyDynamics,
     comfort_px: float,
     counters: SafetyCounters | None = None,
-    tie_break: str = "motion",
     momentum: Tensor | None = None,
 ) -> Tensor:
     """candidates (B, N, T_a, 2) normalised world-frame chunks (draw order = the policy's own) ->
     the executed chunk (B, T_a, 2). momentum (B,): the momentum the motion is predicted with, per sample
     (None = ``dyn.momentum``; ``MomentumEstimate`` identifies it online).
 
-    Clearance is capped at ``comfort_px``: all candidates at least that far from every obstacle tie.
-    ``tie_break="draw"``: a tie goes to the earliest draw, so far from walls the policy's own sample is
-    executed unchanged. ``"motion"``: to the chunk whose mean action points most along the agent's
-    velocity (earliest draw when the agent stands still), which keeps the agent from switching between
-    the policy's modes from one chunk to the next. ``"explore"``: to the chunk whose end point has the
-    largest unexplored share around it (``unexplored_share``), plus ``EXPLORE_MOTION_WEIGHT`` times the
-    motion term, so that of two equally open chunks the one along the velocity wins. Only a chunk replaced
-    for clearance counts as an intervention.
+    Clearance is capped at ``comfort_px``: all candidates at least that far from every obstacle tie. A tie
+    goes to the chunk whose mean action points most along the agent's velocity (the earliest draw when
+    the agent stands still), which keeps the agent from switching between the policy's modes from one
+    chunk to the next. Only a chunk replaced for clearance counts as an intervention.
     """
     b, _, t_a, _ = candidates.shape
     reach = t_a * dyn.max_step_px * math.sqrt(2.0) + comfort_px + dyn.px_per_cell
     obstacles = obstacle_offsets(ego_map, dyn, reach)
     points, _ = swept_points(candidates, pose, velocity, dyn, momentum)  # (B, N, P, 2)
     clear = clearance(points, pose, obstacles)  # (B, N)
-    if dyn.robust_momentum and (momentum is not None or dyn.momentum > 0):
-        direct, _ = swept_points(candidates, pose, velocity, replace(dyn, momentum=0.0))
-        clear = torch.minimum(clear, clearance(direct, pose, obstacles))
     capped = clear.clamp(max=comfort_px)
     tied = capped == capped.max(dim=1, keepdim=True).values  # (B, N) the best capped clearance
-    if tie_break not in TIE_BREAKS:
-        raise ValueError(f"select_chunk: tie_break must be one of {TIE_BREAKS}, got {tie_break!r}")
-    if tie_break == "draw":
-        preference = torch.zeros_like(capped)
-    else:
-        # (B, N); 0 for every draw when the agent stands still (cosine with a zero vector).
-        heading = candidates.mean(dim=2)  # (B, N, 2)
-        preference = torch.nn.functional.cosine_similarity(heading, velocity[:, None, :], dim=-1)
-        if tie_break == "explore":
-            share = unexplored_share(points[:, :, -1], pose, ego_map, dyn)  # (B, N)
-            preference = share + EXPLORE_MOTION_WEIGHT * preference
+    # (B, N); 0 for every draw when the agent stands still (cosine with a zero vector).
+    heading = candidates.mean(dim=2)  # (B, N, 2)
+    preference = torch.nn.functional.cosine_similarity(heading, velocity[:, None, :], dim=-1)
     # argmax returns the earliest of equal maxima: the draw order breaks the remaining ties.
     best = torch.where(tied, preference, torch.full_like(preference, -torch.inf)).argmax(dim=1)  # (B,)
     chosen = candidates[torch.arange(b), best]  # (B, T_a, 2)

@@ -28,11 +28,7 @@ def checkpoint(path: Path, **overrides: Any) -> Path:
 
 def test_loss_is_deterministic_and_sees_the_tasks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     root = write_dataset(tmp_path / "data", n_episodes=2, n_frames=20)
-    ckpt = checkpoint(
-        tmp_path / "ckpt",
-        expert_conditioning=True,
-        expert_names=("frontier exploration", "time-based hybrid"),
-    )
+    ckpt = checkpoint(tmp_path / "ckpt")
     first = validation_loss(ckpt, root, windows=8, batch_size=4)
     assert first > 0 and first == validation_loss(ckpt, root, windows=8, batch_size=4)
     seen: list[list[str]] = []

@@ -57,7 +57,7 @@ def make_policy_checkpoint(tmp_path: Path) -> Callable[..., Path]:
         if overrides.get("use_map_encoder", True):
             features[OBS_EGO_MAP] = PolicyFeature(type=FeatureType.STATE, shape=(4, 128, 128))
         elif policy_type == "matt_diff":
-            overrides["safe_sampling"] = False  # it reads the ego map
+            overrides.update(safe_sampling=False, clearance_input=False)  # they read the ego map
         cls = {"matt_diff": MattDiffConfig, "matt_bc": MattBcConfig}[policy_type]
         cfg = cls(
             input_features=features,

@@ -1,11 +1,11 @@
 """What every MATT policy type promises, checked the same way for ``matt_diff`` and ``matt_bc``.
 
 Defaults (the cpu preset), config + weights save/load, configs saved by earlier versions (the
-``fixtures/<type>_config_v0`` files, written before the encoder fields moved to ``MattEncoderFields``, and
-the shipped checkpoint) and the presets, the flat command-line flags, the action shapes, the
-processors' error on missing normalisation stats, and a seeded regression artefact: the outputs of a
-tiny seeded policy on a seeded batch, stored in ``fixtures/regression_<type>.npz``. Regenerate it (only
-after a deliberate change of the numbers) with
+``fixtures/<type>_config_v0`` files, written before the encoder fields moved to ``MattEncoderFields``,
+the shipped model's config before ``config_version``, and the shipped checkpoint) and the presets, the
+flat command-line flags, the action shapes, the processors' error on missing normalisation stats, and a
+seeded regression artefact: the outputs of a tiny seeded policy on a seeded batch, stored in
+``fixtures/regression_<type>.npz``. Regenerate it (only after a deliberate change of the numbers) with
 ``MATT_REGEN_FIXTURES=1 pytest tests/policies/test_policy_contract.py``.
 """
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import draccus
@@ -24,6 +24,8 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_matt.policies.matt_diff.config_migration import CONFIG_VERSION, V1_DEFAULTS, V1_REMOVED
+
 from .conftest import POLICY_TYPES, make_frame_of, make_window_of, tiny_config
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -32,6 +34,7 @@ REPO = Path(__file__).resolve().parents[2]
 SAVED_BEFORE = [
     ("matt_diff", FIXTURES / "matt_diff_config_v0"),
     ("matt_bc", FIXTURES / "matt_bc_config_v0"),
+    ("matt_diff", REPO / "tests" / "fixtures" / "shipped_config_v1"),
     ("matt_diff", REPO / "pretrained" / "matt_diff_cpu"),
 ]
 PRESETS = sorted((REPO / "policies").glob("*/presets/*.json"))
@@ -115,25 +118,19 @@ def test_missing_normalisation_stats_are_named(policy_type: str) -> None:
         make_pre_post_processors(cfg, dataset_stats=stats)
 
 
+# Fields added after the version-1 fixtures were saved, with the values an old config loads with (the
+# version-1 defaults), and the fields removed in version 2 (config_migration.py).
 ADDED_SINCE_SAVED: dict[str, dict[str, object]] = {
     "matt_diff": {
-        "safe_tie_break": "motion",
         "clearance_input": False,
         "clearance_sectors": 16,
         "clearance_range_cells": 20,
         "sample_temperature": 1.0,
+        "safe_sample_temperature": 1.0,  # = sample_temperature
         "optimizer_fused": True,
-        "fast_kernels": False,
-        "safe_robust_momentum": False,
         "safe_identify_momentum": False,
-        "expert_conditioning": False,
-        "expert_names": [],
-        "expert_dropout": 0.2,
-        "expert_embed_dim": 16,
-        "inference_expert": None,
-        "safe_sample_temperature": None,
     },
-    "matt_bc": {"fast_kernels": False},
+    "matt_bc": {},
 }
 
 
@@ -143,14 +140,18 @@ def test_configs_saved_before_load_and_save_the_same_json(
 ) -> None:
     cfg = PreTrainedConfig.from_pretrained(saved)
     assert type(cfg) is PreTrainedConfig.get_choice_class(policy_type)
-    if saved.parent == FIXTURES:  # saved from the defaults
-        assert cfg == type(cfg)()
-    cfg._save_pretrained(tmp_path)
     old = json.loads((saved / "config.json").read_text())
+    if saved.parent == FIXTURES:  # saved from the defaults of their day: the version-1 defaults now
+        v1 = {k: v for k, v in ADDED_SINCE_SAVED[policy_type].items() if k in V1_DEFAULTS[policy_type]}
+        assert cfg == replace(type(cfg)(), **v1)
+    cfg._save_pretrained(tmp_path)
     new = json.loads((tmp_path / "config.json").read_text())
-    # Fields added after the fixture was saved, with the defaults an old config loads with.
-    added = {k: v for k, v in ADDED_SINCE_SAVED.get(policy_type, {}).items() if k not in old}
-    assert new == {**old, **added}
+    if "config_version" in old:  # saved at the current version: it round-trips unchanged
+        assert new == old
+        return
+    kept = {k: v for k, v in old.items() if k not in V1_REMOVED[policy_type]}
+    added = {k: v for k, v in ADDED_SINCE_SAVED[policy_type].items() if k not in old}
+    assert new == {**kept, **added, "config_version": CONFIG_VERSION}
 
 
 @pytest.mark.parametrize("preset", PRESETS, ids=lambda p: f"{p.parent.parent.name}-{p.stem}")

@@ -64,13 +64,6 @@ class MattEncoderFields:
     # Fusion.
     cond_dim: int = 64
 
-    # The same functions computed with less work on CPU: the map stem's input affine folded into its first
-    # convolution, integer ego-map codes pooled before decoding, and (matt_diff) the U-Net's Mish from one
-    # exponential (policies/matt_diff/fast_mish.py). Equal to the plain modules to float32 rounding
-    # (tested). Off by default so that a config saved before the field (the shipped model included)
-    # keeps its outputs bit for bit; on in the presets.
-    fast_kernels: bool = False
-
     def map_encoder_config(self) -> MapEncoderConfig:
         return MapEncoderConfig(
             in_channels=self.map_channels,
@@ -79,7 +72,6 @@ class MattEncoderFields:
             stem_channels=tuple(self.map_stem_channels),
             token_stages=tuple(self.map_token_stages),
             patch_sizes=tuple(self.map_patch_sizes),
-            fast_kernels=self.fast_kernels,
             performer=PerformerConfig(
                 dim=self.map_embed_dim,
                 n_heads=self.map_n_heads,

@@ -33,10 +33,6 @@ class MapEncoderConfig:
     token_stages: indices of the stages whose feature maps become tokens (multi-resolution).
     patch_sizes: patch side per token stage (non-overlapping).
     performer: the transformer; its ``dim`` is the embedding width E.
-    fast_kernels: the same function computed with less work (``MattEncoderFields.fast_kernels``): the
-        input affine folded into the first convolution's weight, and integer codes pooled before they
-        are decoded. Equal to the plain path to float32 rounding (tested); False keeps a checkpoint's
-        outputs bit for bit.
     """
 
     in_channels: int = 4
@@ -46,7 +42,6 @@ class MapEncoderConfig:
     token_stages: tuple[int, ...] = (1, 2)
     patch_sizes: tuple[int, ...] = (4, 2)
     performer: PerformerConfig = field(default_factory=PerformerConfig)
-    fast_kernels: bool = False
 
     def __post_init__(self) -> None:
         check.positive_int("MapEncoderConfig", "in_channels", self.in_channels)
@@ -196,6 +191,16 @@ class MapEncoder(nn.Module):
             (cfg.stage_side(s) // p) ** 2 for s, p in zip(cfg.token_stages, cfg.patch_sizes, strict=True)
         )
 
+    def stem(self, ego_map: Tensor) -> Tensor:
+        """ego_map (N, C, S, S) -> the first stage's features (N, C_0, S/2p, S/2p):
+        ``stages[0](avg_pool(decode(ego_map), p) * in_scale + in_bias)`` computed with less work (integer
+        codes pooled before they are decoded, the affine folded into the first convolution); equal to
+        that composition to float32 rounding (the reference: tests/policies/matt_diff/plain_kernels.py)."""
+        x = pooled_ego_map(ego_map, self.config.input_pool)  # (N, C, S/p, S/p)
+        first = self.stages[0]
+        assert isinstance(first, _ConvStage)
+        return first.forward_affine(x, self.in_scale, self.in_bias)
+
     def tokens(self, ego_map: Tensor) -> Tensor:
         """ego_map (N, C, S, S) -> tokens (N, n_tokens, E) (after the Performer)."""
         cfg = self.config
@@ -204,16 +209,8 @@ class MapEncoder(nn.Module):
             raise ValueError(
                 f"MapEncoder expects ego_map of shape (N, *{expected}), got {tuple(ego_map.shape)}"
             )
-        feats = []
-        if cfg.fast_kernels:
-            x = pooled_ego_map(ego_map, cfg.input_pool)  # (N, C, S/p, S/p)
-            first = self.stages[0]
-            assert isinstance(first, _ConvStage)
-            x = first.forward_affine(x, self.in_scale, self.in_bias)
-        else:
-            x = block_mean(decode_ego_map(ego_map), cfg.input_pool)  # (N, C, S/p, S/p)
-            x = self.stages[0](x * self.in_scale + self.in_bias)
-        feats.append(x)
+        x = self.stem(ego_map)
+        feats = [x]
         for conv_stage in self.stages[1:]:
             x = conv_stage(x)
             feats.append(x)

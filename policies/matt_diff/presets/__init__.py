@@ -1,5 +1,5 @@
-"""Training presets for ``lerobot-train --config_path=<preset>``: ``cpu`` (default sizes), ``paper``,
-and ``cpu_legacy`` (the cpu sizes before the leaner map encoder; the benchmark baseline)."""
+"""Training presets for ``lerobot-train --config_path=<preset>``: ``cpu`` (the config defaults) and
+``paper`` (the paper's sizes)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-PRESET_NAMES = ("cpu", "paper", "cpu_legacy")
+PRESET_NAMES = ("cpu", "paper")
 
 
 def preset_path(name: str) -> Path:

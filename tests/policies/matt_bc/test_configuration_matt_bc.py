@@ -81,8 +81,6 @@ def test_cpu_preset_matches_the_defaults() -> None:
     policy = json.loads(preset_path("cpu").read_text())["policy"]
     assert policy.pop("type") == "matt_bc"
     cfg = MattBcConfig()
-    # Off by default so that configs saved before the field load unchanged; the preset turns it on.
-    assert (cfg.fast_kernels, policy.pop("fast_kernels")) == (False, True)
     for key, value in policy.items():
         got = getattr(cfg, key)
         assert (list(got) if isinstance(got, tuple) else got) == value, key

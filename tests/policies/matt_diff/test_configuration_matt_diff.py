@@ -86,7 +86,9 @@ def test_wrong_shape_names_feature_and_shape(
 def test_ablation_does_not_need_the_map(
     make_policy_features: Callable[..., dict], make_config: Callable[..., MattDiffConfig]
 ) -> None:
-    cfg = make_config(input_features=make_policy_features(drop=(OBS_EGO_MAP,)), use_map_encoder=False)
+    cfg = make_config(
+        input_features=make_policy_features(drop=(OBS_EGO_MAP,)), use_map_encoder=False, clearance_input=False
+    )
     assert cfg.validate_features() is None  # no ValueError without the ego map feature
     assert OBS_EGO_MAP not in cfg.observation_keys
     assert OBS_EGO_MAP not in cfg.expected_input_shapes()
@@ -125,24 +127,11 @@ def test_presets_build_valid_configs(name: str) -> None:
     if name == "paper":
         assert (cfg.n_obs_steps, cfg.horizon, cfg.n_action_steps) == (6, 16, 4)
         assert cfg.noise_scheduler_type == "DDPM" and cfg.num_train_timesteps == 1000
-
-
-# Fields whose default stays off so that configs saved before them load unchanged; the preset turns them on.
-OFF_FOR_SAVED_CONFIGS = {"clearance_input": True, "fast_kernels": True, "safe_identify_momentum": True}
-# Inference settings the preset sets for the models it trains (chosen for the shipped model on held-out
-# plans, docs/policy.md sections 10-11); the config defaults keep LeRobot's sampler.
-PRESET_SAMPLING = {"sample_temperature": (1.0, 0.15), "safe_sample_temperature": (None, 1.0)}
+        assert (cfg.sample_temperature, cfg.safe_sample_temperature) == (1.0, 1.0)  # LeRobot's sampler
 
 
 def test_cpu_preset_equals_the_defaults() -> None:
-    default = MattDiffConfig()
-    for key, value in policy_kwargs("cpu").items():
-        if key == "device":
-            continue
-        if key in OFF_FOR_SAVED_CONFIGS:
-            assert (getattr(default, key), value) == (False, OFF_FOR_SAVED_CONFIGS[key]), key
-            continue
-        if key in PRESET_SAMPLING:
-            assert (getattr(default, key), value) == PRESET_SAMPLING[key], key
-            continue
-        assert getattr(default, key) == value, key
+    # The recipe: lerobot-train --policy.type=matt_diff and --config_path=<the cpu preset> give one config.
+    default, preset = MattDiffConfig(), policy_kwargs("cpu")
+    assert {key: getattr(default, key) for key in preset} == preset
+    assert preset["safe_sampling"] and preset["clearance_input"] and preset["safe_identify_momentum"]

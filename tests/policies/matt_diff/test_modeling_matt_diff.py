@@ -11,6 +11,8 @@ from lerobot_matt.policies.matt_diff.features import OBS_EGO_MAP, OBS_TARGET_MAS
 from lerobot_matt.policies.matt_diff.modeling_matt_diff import MattDiffPolicy
 from lerobot_matt.policies.matt_diff.presets import policy_kwargs
 
+from .plain_kernels import OPEN_LOOP_ATOL, use_plain_kernels
+
 Frame = Callable[..., dict[str, torch.Tensor]]
 
 
@@ -37,18 +39,32 @@ def test_training_forward_and_backward(
         assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in module.parameters())
 
 
-def test_fast_kernels_give_the_same_loss_and_gradients(
-    make_config: Callable[..., MattDiffConfig], make_window: Callable
+def test_fast_and_plain_kernels_give_the_same_open_loop_outputs_loss_and_gradients(
+    make_config: Callable[..., MattDiffConfig], make_window: Callable, make_frame: Frame
 ) -> None:
-    plain = build(make_config(), seed=5).train()
-    fast = build(make_config(fast_kernels=True), seed=5).train()
+    # The reference: the same weights with torch's Mish and the stem computed the long way.
+    fast = build(make_config(), seed=5)
+    plain = use_plain_kernels(build(make_config(), seed=5))
     assert not any(isinstance(m, torch.nn.Mish) for m in fast.modules())
-    assert any(isinstance(m, torch.nn.Mish) for m in plain.modules())  # a config without the field: torch's
-    fast.load_state_dict(plain.state_dict())
+    assert any(isinstance(m, torch.nn.Mish) for m in plain.modules())
     # 48 windows: the U-Net's activations are above the size from which the exp-based Mish runs.
     window = make_window(plain.config, batch=48, seed=2)
+    frame = make_frame(batch=48, seed=3)
+    noise = torch.randn(48, plain.config.horizon, 2, generator=torch.Generator().manual_seed(4))
+    torch.testing.assert_close(
+        fast.predict_action_chunk(window, noise=noise),
+        plain.predict_action_chunk(window, noise=noise),
+        rtol=0,
+        atol=OPEN_LOOP_ATOL,
+    )
+    torch.testing.assert_close(
+        fast.select_action(frame, noise=noise),
+        plain.select_action(frame, noise=noise),
+        rtol=0,
+        atol=OPEN_LOOP_ATOL,
+    )
     losses = []
-    for policy in (plain, fast):
+    for policy in (plain.train(), fast.train()):
         torch.manual_seed(0)  # the same training noise and timesteps
         loss, _ = policy.forward(window)
         loss.backward()
@@ -64,10 +80,11 @@ def test_global_conditioning_shape(make_config: Callable[..., MattDiffConfig], m
     policy = build(cfg)
     window = make_window(cfg, batch=2)
     assert policy.diffusion.encode_observations(window).shape == (2, 3, cfg.cond_dim)
-    # T_o embeddings plus the 2 earlier poses in the current agent frame (3 numbers each).
-    assert policy.diffusion._prepare_global_conditioning(window).shape == (2, 3 * cfg.cond_dim + 6)
+    # T_o embeddings, the 2 earlier poses in the current agent frame (3 numbers each), the clearance scan.
+    scan = cfg.clearance_sectors
+    assert policy.diffusion._prepare_global_conditioning(window).shape == (2, 3 * cfg.cond_dim + 6 + scan)
     no_motion = build(make_config(n_obs_steps=3, motion_input=False))
-    assert no_motion.diffusion._prepare_global_conditioning(window).shape == (2, 3 * cfg.cond_dim)
+    assert no_motion.diffusion._prepare_global_conditioning(window).shape == (2, 3 * cfg.cond_dim + scan)
 
 
 def test_predict_action_chunk_directly(
@@ -170,10 +187,9 @@ def test_each_frame_is_encoded_once(make_config: Callable[..., MattDiffConfig], 
         poses: torch.Tensor,
         ego_map: torch.Tensor | None = None,
         noise: torch.Tensor | None = None,
-        expert: torch.Tensor | None = None,
     ) -> torch.Tensor:
         chunks.append(cond.shape[1])
-        return unet_forward(cond, poses, ego_map, noise=noise, expert=expert)
+        return unet_forward(cond, poses, ego_map, noise=noise)
 
     policy.diffusion.generate_actions_from_embeddings = counting  # type: ignore[method-assign]
     for step in range(10):
@@ -221,7 +237,9 @@ def test_ablation_without_map(
     make_window: Callable,
     make_frame: Frame,
 ) -> None:
-    cfg = make_config(input_features=make_policy_features(drop=(OBS_EGO_MAP,)), use_map_encoder=False)
+    cfg = make_config(
+        input_features=make_policy_features(drop=(OBS_EGO_MAP,)), use_map_encoder=False, clearance_input=False
+    )
     policy = build(cfg)
     assert policy.diffusion.frame_encoder.map_encoder is None
     assert not any("map_encoder" in k for k in policy.state_dict())
@@ -293,8 +311,8 @@ def test_sample_temperature_scales_the_initial_noise(
     first = frozen.predict_action_chunk(frame)
     torch.manual_seed(2)
     torch.testing.assert_close(frozen.predict_action_chunk(frame), first)
-    # The default 1.0 leaves LeRobot's own draw unchanged.
-    plain = build(make_config())
+    # Temperature 1 leaves LeRobot's own draw unchanged.
+    plain = build(make_config(sample_temperature=1.0))
     torch.manual_seed(3)
     default = plain.predict_action_chunk(frame)
     torch.manual_seed(3)
@@ -316,10 +334,11 @@ def test_safe_candidates_have_their_own_temperature(
 
     # Candidates at temperature 1 whatever the plain temperature: the same draws as a T = 1 policy.
     torch.testing.assert_close(
-        first_action(7, sample_temperature=0.15, safe_sample_temperature=1.0), first_action(7)
+        first_action(7, sample_temperature=0.15, safe_sample_temperature=1.0),
+        first_action(7, sample_temperature=1.0),
     )
-    # Unset, the candidates follow sample_temperature: at 0 (DDIM) every draw is the same chunk.
-    cold = {"sample_temperature": 0.0}
+    # Candidates at temperature 0 (DDIM): every draw is the same chunk.
+    cold = {"sample_temperature": 0.0, "safe_sample_temperature": 0.0}
     torch.testing.assert_close(first_action(1, **cold), first_action(2, **cold))
     spread = {"sample_temperature": 0.0, "safe_sample_temperature": 1.0}
     assert not torch.allclose(first_action(1, **spread), first_action(2, **spread))

@@ -104,8 +104,8 @@ def test_tensor_momentum_equals_the_dynamics_field() -> None:
 
 
 def test_identified_momentum_rejects_what_only_the_prior_keeps_short_of_a_wall() -> None:
-    # The robust-momentum case (test_safe_sampling): 4 steps of 0.6 towards a wall 26.5 px ahead clear
-    # it with momentum 0.5 and not without. The estimate of an env without momentum says so.
+    # 4 steps of 0.6 from rest towards a wall 26.5 px ahead clear it with momentum 0.5 (the agent lags
+    # its commands) and not without. The estimate of an env without momentum says so.
     dyn = SafetyDynamics(max_step_px=10.0, momentum=0.5, footprint_px=5.0)
     ego = torch.ones(1, 4, 128, 128)
     ego[0, :2, :, 77] = 0.0
@@ -143,6 +143,7 @@ def test_policy_identifies_the_env_it_runs_in(
     torch.testing.assert_close(policy._momentum.momentum(), torch.tensor([0.5]))
 
 
-def test_off_by_default_and_needs_safe_sampling(make_config: Callable[..., MattDiffConfig]) -> None:
-    assert MattDiffPolicy(make_config(safe_sampling=True))._momentum is None
+def test_on_by_default_and_needs_safe_sampling(make_config: Callable[..., MattDiffConfig]) -> None:
+    assert MattDiffPolicy(make_config(safe_sampling=True))._momentum is not None
+    assert MattDiffPolicy(make_config(safe_sampling=True, safe_identify_momentum=False))._momentum is None
     assert MattDiffPolicy(make_config(safe_sampling=False, safe_identify_momentum=True))._momentum is None

@@ -5,6 +5,8 @@ from lerobot_matt.dataset_builders.features import decode_ego_map
 from lerobot_matt.policies.matt_diff.encoders import MapEncoder, MapEncoderConfig, PerformerConfig
 from lerobot_matt.policies.matt_diff.encoders.map_encoder import block_mean, pooled_ego_map
 
+from ..plain_kernels import plain_stem, use_plain_kernels
+
 
 def small_config(**kw: object) -> MapEncoderConfig:
     args: dict = {
@@ -88,14 +90,17 @@ def test_pooled_ego_map_equals_block_mean_of_the_decoded_map(p: int) -> None:
 
 
 @pytest.mark.parametrize("input_pool", [1, 2])
-def test_fast_kernels_compute_the_same_function_and_gradients(input_pool: int) -> None:
-    plain = MapEncoder(small_config(input_pool=input_pool))
-    fast = MapEncoder(small_config(input_pool=input_pool, fast_kernels=True))
+def test_the_fast_stem_computes_the_plain_function_and_gradients(input_pool: int) -> None:
+    torch.manual_seed(input_pool)
+    fast = MapEncoder(small_config(input_pool=input_pool))
     with torch.no_grad():  # a trained, non-trivial input affine (the fold is exact only if done right)
-        plain.in_scale.copy_(torch.rand(4, 1, 1) + 0.5)
-        plain.in_bias.copy_(torch.randn(4, 1, 1))
-    fast.load_state_dict(plain.state_dict())  # the same parameters, the same keys
+        fast.in_scale.copy_(torch.rand(4, 1, 1) + 0.5)
+        fast.in_bias.copy_(torch.randn(4, 1, 1))
+    plain = MapEncoder(small_config(input_pool=input_pool))
+    plain.load_state_dict(fast.state_dict())  # the same parameters, the same keys
+    use_plain_kernels(plain)
     for ego_map in (torch.randint(0, 256, (3, 4, 128, 128)), torch.rand(3, 4, 128, 128)):
+        torch.testing.assert_close(fast.stem(ego_map), plain_stem(fast, ego_map), rtol=1e-5, atol=1e-5)
         out_plain, out_fast = plain(ego_map), fast(ego_map)
         torch.testing.assert_close(out_fast, out_plain, rtol=1e-5, atol=1e-5)
         plain.zero_grad()
@@ -105,4 +110,7 @@ def test_fast_kernels_compute_the_same_function_and_gradients(input_pool: int) -
         (out_fast * weights).sum().backward()
         for (name, p_plain), p_fast in zip(plain.named_parameters(), fast.parameters(), strict=True):
             assert p_plain.grad is not None and p_fast.grad is not None, name
-            torch.testing.assert_close(p_fast.grad, p_plain.grad, rtol=1e-4, atol=1e-5, msg=name)
+            # float32 sums over 3 x 128 x 128 pixels: errors scale with the gradient's size (~1e-5 of
+            # max |grad| measured), a wrong fold with the gradient itself.
+            scale = float(p_plain.grad.abs().max())
+            torch.testing.assert_close(p_fast.grad, p_plain.grad, rtol=0, atol=1e-4 * scale, msg=name)
