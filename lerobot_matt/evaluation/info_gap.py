@@ -105,6 +105,7 @@ class EpisodeGoals:
     Attributes:
         expert / map_spec / family / seed: which episode (``family`` = ``map_family(map_spec)``).
         plan: the map the episode ran on (the drawn plan ``FAMILY:SEED`` for a bare family).
+        step: (D,) the env step of each decision (0 = the spawn state).
         track: (D,) bool, the expert was in track mode (else explore).
         kind: (D,) int8 index into ``GOAL_KINDS``.
         inside: (D,) bool, the goal lies in the ego map's crop of that decision's pose.
@@ -119,6 +120,7 @@ class EpisodeGoals:
     family: str
     seed: int
     plan: str
+    step: np.ndarray
     track: np.ndarray
     kind: np.ndarray
     inside: np.ndarray
@@ -153,7 +155,7 @@ def record_goals(expert: Any, env: gym.Env, map_spec: str, seed: int, max_steps:
     base: Any = env.unwrapped
     expert.reset(base.occupancy, base.params, np.random.default_rng(seed))
     ego = base.params.ego
-    poses, goals, track, kinds = [], [], [], []
+    poses, goals, steps, track, kinds = [], [], [], [], []
     for _ in range(max_steps):
         ws = base.world_state
         if ws.frozen:
@@ -164,6 +166,7 @@ def record_goals(expert: Any, env: gym.Env, map_spec: str, seed: int, max_steps:
         assert goal is not None, "Expert.act sets the goal"
         poses.append(np.array(view.pose, dtype=np.float64))
         goals.append(goal)
+        steps.append(view.step)
         track.append(expert.mode == TRACK)
         kinds.append(GOAL_KINDS.index(expert.goal_kind))
         _, _, terminated, truncated, _ = env.step(action)
@@ -178,6 +181,7 @@ def record_goals(expert: Any, env: gym.Env, map_spec: str, seed: int, max_steps:
         family=map_family(map_spec),
         seed=seed,
         plan=str(base.occupancy.name),
+        step=np.asarray(steps, dtype=np.int64),
         track=np.asarray(track, dtype=bool),
         kind=np.asarray(kinds, dtype=np.int8),
         inside=in_ego_crop(pose, goal_xy, ego),

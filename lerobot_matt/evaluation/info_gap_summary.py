@@ -22,6 +22,8 @@ DECISION_KINDS = ("explore", "track", "all")
 # Half sides [px] of agent-centred, heading-aligned squares (128 is the ego map itself; an overview of
 # N cells of P px has half side N * P / 2, e.g. 64 cells of 20 px: 640, of 40 px: 1280).
 OVERVIEW_HALF_SIDES_PX = (128, 256, 512, 640, 1024, 1280)
+# Decisions are also split by the episode step, in windows of this many steps.
+STEP_WINDOW = 250
 INFO_GAP_JSON = "info_gap.json"
 INFO_GAP_MD = "info_gap.md"
 
@@ -39,6 +41,8 @@ class GapRow:
         extent_*_px: percentiles of the goal's ego-frame extent max(|along|, |across|).
         within: half side [px] -> share of the goals inside that agent-centred, heading-aligned square.
         goal_kinds: decisions per ``Expert.goal_kind``; goal_kinds_outside: those with the goal outside.
+        outside_by_window: "first-last" step -> share outside among the decisions of those steps
+            (windows of ``STEP_WINDOW`` steps; when in the episode the goals leave the ego map).
     """
 
     expert: str
@@ -58,6 +62,7 @@ class GapRow:
     within: dict[int, float]
     goal_kinds: dict[str, int]
     goal_kinds_outside: dict[str, int]
+    outside_by_window: dict[str, float]
 
 
 def _mask(ep: EpisodeGoals, decision: str) -> np.ndarray:
@@ -79,6 +84,11 @@ def _row(expert: str, family: str, decision: str, episodes: Sequence[EpisodeGoal
     kinds = np.concatenate([ep.kind[m] for ep, m in picked])
     off = np.concatenate(outside).astype(bool)
     present = [(i, k) for i, k in enumerate(GOAL_KINDS) if np.any(kinds == i)]
+    window = np.concatenate([ep.step[m] for ep, m in picked]) // STEP_WINDOW
+    by_window = {
+        f"{w * STEP_WINDOW}-{(w + 1) * STEP_WINDOW - 1}": float(off[window == w].mean())
+        for w in np.unique(window)
+    }
     n = int(dist.size)
     interval = pooled_interval(outside)
     d50, d90 = np.percentile(dist, [50, 90])
@@ -101,6 +111,7 @@ def _row(expert: str, family: str, decision: str, episodes: Sequence[EpisodeGoal
         within={h: float(np.mean(extent < h)) for h in OVERVIEW_HALF_SIDES_PX},
         goal_kinds={k: int(np.sum(kinds == i)) for i, k in present},
         goal_kinds_outside={k: int(np.sum(off & (kinds == i))) for i, k in present},
+        outside_by_window=by_window,
     )
 
 
@@ -166,6 +177,19 @@ def format_goal_kind_table(rows: Sequence[GapRow]) -> str:
     return "\n".join(lines)
 
 
+def format_window_table(rows: Sequence[GapRow]) -> str:
+    """Markdown: per row the share outside in each window of episode steps."""
+    windows = list(dict.fromkeys(w for r in rows for w in r.outside_by_window))
+    lines = [
+        "| expert | maps | decisions | " + " | ".join(f"steps {w}" for w in windows) + " |",
+        "|---|---|---|" + "---:|" * len(windows),
+    ]
+    for r in rows:
+        cells = " | ".join(_pct(r.outside_by_window[w]) if w in r.outside_by_window else "" for w in windows)
+        lines.append(f"| {r.expert} | {r.family} | {r.decision} | {cells} |")
+    return "\n".join(lines)
+
+
 def _meta(cfg: InfoGapConfig) -> dict[str, Any]:
     from lerobot_matt.envs.presets import make_params
 
@@ -178,6 +202,7 @@ def _meta(cfg: InfoGapConfig) -> dict[str, Any]:
         "max_steps": cfg.max_steps,
         "ego_map": {"size": ego.size, "px_per_cell": ego.px_per_cell},
         "overview_half_sides_px": list(OVERVIEW_HALF_SIDES_PX),
+        "step_window": STEP_WINDOW,
     }
 
 
@@ -227,6 +252,10 @@ def write_info_gap(
         "Per goal kind (`Expert.goal_kind`; look and hold goals are near the agent by construction):",
         "",
         format_goal_kind_table(rows),
+        "",
+        "Goal outside the ego map, % of the decisions in each window of episode steps:",
+        "",
+        format_window_table(rows),
         "",
     ]
     md_path = out_dir / INFO_GAP_MD

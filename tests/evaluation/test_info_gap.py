@@ -149,6 +149,7 @@ def test_record_goals_counts_every_decision(make_tiny_map: Callable[[int], Path]
     expert = make_expert("uncertainty")
     ep = record_goals(expert, env, spec, 5, 120)
     assert ep.n_decisions == expert.n_decisions == 120
+    np.testing.assert_array_equal(ep.step, np.arange(120))  # one decision per step from the spawn
     assert int(ep.track.sum()) == expert.mode_counts[TRACK]
     # A goal nearer than the crop's half side is inside it; one beyond its half diagonal is outside.
     assert ep.inside[ep.distance_px < 127.5].all()
@@ -177,6 +178,8 @@ def test_shares_are_fractions_and_reproducible(make_tiny_map: Callable[[int], Pa
     kinds = frontier_all.goal_kinds
     assert sum(kinds.values()) == frontier_all.n_decisions and set(kinds) <= {"frontier", "revisit", "look"}
     assert sum(frontier_all.goal_kinds_outside.values()) == outside
+    assert list(frontier_all.outside_by_window) == ["0-249"]  # 60 steps: one window
+    assert frontier_all.outside_by_window["0-249"] == pytest.approx(frontier_all.outside)
     files = write_info_gap(tmp_path, cfg, first, rows)
     assert files["json"].is_file() and "| frontier | tiny | explore |" in files["markdown"].read_text()
 
