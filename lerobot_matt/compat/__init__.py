@@ -15,6 +15,11 @@ Installed by :func:`install` (``register_all()``, i.e. ``import lerobot_matt``):
   video features, and LeRobot's probe warning is one line;
 * ``gloo_teardown``: ``destroy_process_group`` waits for idle gloo worker threads (torch exit deadlock).
 
+Installed when a MATT configuration module is imported:
+
+* ``saved_config_migration``: ``PreTrainedConfig.from_pretrained`` and the decoding of ``TrainPipelineConfig``
+  migrate a MATT config saved by an older version of the plugin.
+
 Applied where they are needed, in that process:
 
 * ``pandas_array_fix``: ``datasets``' pandas ArrayXD dtype and array (``lerobot-matt edit-dataset``,

@@ -17,8 +17,8 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig
 from lerobot.optim.schedulers import DiffuserSchedulerConfig
 
+from lerobot_matt.compat import saved_config_migration
 from lerobot_matt.envs.world import validation as check
-from lerobot_matt.policies.matt_diff import config_migration
 from lerobot_matt.policies.matt_diff.config_migration import VersionedConfig
 from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
 from lerobot_matt.policies.matt_diff.features import ACTION_DIM, OBSERVATION_KEYS
@@ -121,4 +121,4 @@ class MattBcConfig(MattEncoderFields, VersionedConfig, PreTrainedConfig):
         return DiffuserSchedulerConfig(name=self.scheduler_name, num_warmup_steps=self.scheduler_warmup_steps)
 
 
-config_migration.install()
+saved_config_migration.apply()

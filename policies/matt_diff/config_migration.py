@@ -12,37 +12,14 @@ dict into a version-2 one:
   an error naming the field and the value when it asks for a removed behaviour;
 * a version newer than ``CONFIG_VERSION`` is an error (a newer package saved it).
 
-Where it runs (``install``, done when a MATT configuration module is imported): LeRobot decodes a saved
-policy config with draccus, and draccus has no per-class hook that keeps the ``--policy.type`` flags
-working (a class with a custom decoder cannot be a draccus choice), so the two entry points are wrapped:
-
-* ``PreTrainedConfig.from_pretrained`` (``--policy.path`` of lerobot-train and lerobot-eval,
-  ``<Policy>.from_pretrained``) reads ``config.json``: a MATT config is migrated (no ``config_version``:
-  version 1) and handed to LeRobot's own loader, command-line overrides included;
-* ``TrainPipelineConfig`` (``--config_path=.../train_config.json``, ``--resume``) is decoded through a
-  draccus decoder registered for it, which migrates its ``policy``. Presets and ``--policy.type`` flags
-  are decoded there too and are not saves: a policy dict without ``config_version`` counts as a version-1
-  save only when it holds ``input_features``, which ``save_pretrained`` always writes and a preset or the
-  command line never sets.
+Where it runs: ``lerobot_matt/compat/saved_config_migration.py`` hooks ``migrate`` into LeRobot's two
+loaders of saved configs (installed when a MATT configuration module is imported).
 """
 
 from __future__ import annotations
 
-import json
-import tempfile
-from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
-
-import draccus
-from draccus.parsers.decoding import decode_dataclass, get_decoding_fn
-from draccus.utils import DecodingError
-from huggingface_hub import hf_hub_download
-from huggingface_hub.constants import CONFIG_NAME
-from huggingface_hub.errors import HfHubHTTPError
-from lerobot.configs.policies import PreTrainedConfig
-from lerobot.configs.train import TrainPipelineConfig
 
 CONFIG_VERSION = 2
 # The version of a saved config without ``config_version``.
@@ -80,15 +57,6 @@ V1_REMOVED: dict[str, dict[str, Any]] = {
     "matt_bc": {"fast_kernels": ANY_VALUE},
 }
 MIGRATED_TYPES = tuple(V1_REMOVED)
-_HUB_KWARGS = (
-    "force_download",
-    "resume_download",
-    "proxies",
-    "token",
-    "cache_dir",
-    "local_files_only",
-    "revision",
-)
 
 
 class ConfigVersionError(ValueError):
@@ -153,61 +121,3 @@ def migrate(policy_type: str, raw: dict[str, Any], version_if_absent: int = UNVE
         version += 1
     out["config_version"] = CONFIG_VERSION
     return out
-
-
-def _saved_config(model_id: str, kwargs: dict[str, Any]) -> dict[str, Any] | None:
-    """The ``config.json`` that LeRobot's ``from_pretrained`` would read (a local directory or the Hub's
-    cached copy); None where LeRobot finds none (it then raises its own error)."""
-    local = Path(model_id)
-    if local.is_dir():
-        path = local / CONFIG_NAME
-        if not path.is_file():
-            return None
-    else:
-        hub = {name: kwargs[name] for name in _HUB_KWARGS if name in kwargs}
-        try:
-            path = Path(hf_hub_download(repo_id=model_id, filename=CONFIG_NAME, **hub))
-        except HfHubHTTPError:
-            return None
-    config = json.loads(path.read_text(encoding="utf-8"))
-    return config if isinstance(config, dict) else None
-
-
-_lerobot_from_pretrained = PreTrainedConfig.from_pretrained.__func__  # type: ignore[attr-defined]
-
-
-def _from_pretrained(cls: type, pretrained_name_or_path: str | Path, **kwargs: Any) -> Any:
-    """``PreTrainedConfig.from_pretrained`` with a MATT ``config.json`` migrated before LeRobot parses it."""
-    config = _saved_config(str(pretrained_name_or_path), kwargs)
-    if config is None or config.get("type") not in MIGRATED_TYPES:
-        return _lerobot_from_pretrained(cls, pretrained_name_or_path, **kwargs)
-    policy_type = config.pop("type")
-    migrated = {"type": policy_type, **migrate(policy_type, config, UNVERSIONED)}
-    rest = {name: value for name, value in kwargs.items() if name not in _HUB_KWARGS}
-    with tempfile.TemporaryDirectory() as directory:
-        (Path(directory) / CONFIG_NAME).write_text(json.dumps(migrated), encoding="utf-8")
-        return _lerobot_from_pretrained(cls, directory, **rest)
-
-
-def _decode_train_config(raw: dict[str, Any], path: Sequence[str] = ()) -> TrainPipelineConfig:
-    """draccus's decoding of a ``TrainPipelineConfig`` with a saved MATT ``policy`` migrated first."""
-    policy = raw.get("policy")
-    if isinstance(policy, dict) and policy.get("type") in MIGRATED_TYPES:
-        body = {name: value for name, value in policy.items() if name != "type"}
-        version_if_absent = UNVERSIONED if SAVED_MARKER in body else CONFIG_VERSION
-        try:
-            body = migrate(policy["type"], body, version_if_absent)
-        except ConfigVersionError as exc:
-            raise DecodingError((*path, "policy"), str(exc)) from None
-        raw = {**raw, "policy": {"type": policy["type"], **body}}
-    return decode_dataclass(TrainPipelineConfig, raw, path)
-
-
-def install() -> None:
-    """Hook ``migrate`` into LeRobot's two loaders of saved configs (idempotent)."""
-    if getattr(PreTrainedConfig.from_pretrained, "__func__", None) is _from_pretrained:
-        return
-    setattr(PreTrainedConfig, "from_pretrained", classmethod(_from_pretrained))  # noqa: B010
-    draccus.decode.register(TrainPipelineConfig, _decode_train_config)
-    # A decoding function built before the registration would bypass it.
-    get_decoding_fn.cache_clear()

@@ -19,9 +19,9 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim.optimizers import AdamConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
+from lerobot_matt.compat import saved_config_migration
 from lerobot_matt.envs.world import validation as check
 from lerobot_matt.policies.fused_adam import FusedAdamConfig
-from lerobot_matt.policies.matt_diff import config_migration
 from lerobot_matt.policies.matt_diff.config_migration import VersionedConfig
 from lerobot_matt.policies.matt_diff.encoders.encoder_fields import MattEncoderFields
 from lerobot_matt.policies.matt_diff.features import OBSERVATION_KEYS
@@ -249,4 +249,4 @@ class MattDiffConfig(MattEncoderFields, VersionedConfig, DiffusionConfig):
         return self.n_obs_steps * self.cond_dim + self.motion_dim + self.clearance_dim
 
 
-config_migration.install()
+saved_config_migration.apply()

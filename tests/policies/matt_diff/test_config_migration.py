@@ -22,8 +22,8 @@ from lerobot.configs.eval import EvalPipelineConfig
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.configs.train import TrainPipelineConfig
 
+from lerobot_matt.compat import saved_config_migration
 from lerobot_matt.policies.matt_bc.configuration_matt_bc import MattBcConfig
-from lerobot_matt.policies.matt_diff import config_migration
 from lerobot_matt.policies.matt_diff.config_migration import (
     CONFIG_VERSION,
     V1_DEFAULTS,
@@ -167,7 +167,7 @@ def test_a_hub_config_is_migrated(monkeypatch: pytest.MonkeyPatch) -> None:
         calls.append(kwargs)
         return str(SHIPPED_V1 / kwargs["filename"])
 
-    monkeypatch.setattr(config_migration, "hf_hub_download", download)
+    monkeypatch.setattr(saved_config_migration, "hf_hub_download", download)
     cfg = PreTrainedConfig.from_pretrained("someone/matt_diff_model", revision="v1")
     assert cfg == PreTrainedConfig.from_pretrained(SHIPPED)
     assert calls == [{"repo_id": "someone/matt_diff_model", "filename": "config.json", "revision": "v1"}]
