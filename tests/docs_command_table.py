@@ -109,7 +109,7 @@ TABLE: dict[str, Entry] = {
         ),
         run=False,
         why=f"{SHORT} evaluate on evaluation_map.png runs in docs/baselines.md > DQN [2] and "
-        "docs/policy.md > 10.",
+        "docs/experiments.md > 10.",
     ),
     "docs/benchmarks.md > Cost of the metrics": Entry(
         subs=(("number=20000", "number=20"), ("/20000", "/20"))
@@ -201,7 +201,7 @@ TABLE: dict[str, Entry] = {
     "docs/floor_plans.md > The policy on tight plans (held-out plans) [2]": Entry(
         fixtures=(("outputs/eval_tight/900101", "eval_run"),),
     ),
-    "docs/policy.md > Train and evaluate": Entry(
+    "docs/policy.md > 1. Train and evaluate": Entry(
         subs=(
             ("--output_dir=outputs/train/matt_diff\n", f"--output_dir=outputs/train/matt_diff {DIFF}\n"),
             (
@@ -212,7 +212,7 @@ TABLE: dict[str, Entry] = {
         run=False,
         why=f"{SHORT} --policy.type and --config_path trainings run in docs/dataset.md and README.md",
     ),
-    "docs/policy.md > Train and evaluate [2]": Entry(
+    "docs/policy.md > 1. Train and evaluate [2]": Entry(
         subs=(
             ("--env.episode_length=1000", "--env.episode_length=4"),
             ("--eval.n_episodes=10", "--eval.n_episodes=1"),
@@ -221,7 +221,7 @@ TABLE: dict[str, Entry] = {
         fixtures=(CKPT,),
         expect=("outputs/eval/matt_diff/eval_info.json",),
     ),
-    "docs/policy.md > 1. Diagnosis before tuning": Entry(
+    "docs/experiments.md > 1. Diagnosis before tuning": Entry(
         subs=(
             ("--episodes 3 --max-steps 400", "--episodes 1 --max-steps 16"),
             ("--steps=4000 --batch_size=32 --num_workers=1", DIFF),
@@ -230,7 +230,7 @@ TABLE: dict[str, Entry] = {
             ("--episodes 0-2 --max-steps 400 --samples 8", "--episodes 0 --max-steps 4 --samples 2"),
         ),
     ),
-    "docs/policy.md > 4. Training run": Entry(
+    "docs/experiments.md > 4. Training run": Entry(
         subs=(
             ("--episodes 120 --max-steps 1000 --workers 2", "--episodes 2 --max-steps 16 --workers 1"),
             ("--steps=10000 --batch_size=32 --num_workers=1", DIFF),
@@ -248,10 +248,9 @@ TABLE: dict[str, Entry] = {
     "docs/policy.md > 7. Results on `evaluation_map.png`": Entry(
         subs=(EVAL_20, ("--workers 2", "--workers 1")),
         run=False,
-        why=f"{SHORT} evaluate with tagged variants runs in docs/policy.md > 10.",
-        env=(("T0", "@matt_diff"), ("M0", "@matt_diff")),
+        why=f"{SHORT} evaluate with tagged variants runs in docs/experiments.md > 10.",
     ),
-    "docs/policy.md > 7. Results on `evaluation_map.png` [2]": Entry(
+    "docs/experiments.md > 7. Results on `evaluation_map.png`, model by model": Entry(
         subs=(
             EVAL_20,
             (
@@ -268,7 +267,7 @@ TABLE: dict[str, Entry] = {
             ("outputs/ship/train/matt_diff_clean/checkpoints/004000/pretrained_model", "matt_diff"),
         ),
     ),
-    "docs/policy.md > 7. Results on `evaluation_map.png` [3]": Entry(
+    "docs/policy.md > 7. Results on `evaluation_map.png` [2]": Entry(
         subs=(
             # $T is expanded unquoted: the tiny flags (quoted) go on each training line instead.
             (
@@ -289,9 +288,9 @@ TABLE: dict[str, Entry] = {
         ),
         run=False,
         why=f"{SHORT} parsing builds both configs (the no-map one needs clearance_input=false); training "
-        "runs in docs/policy.md > 4., evaluate in 10.",
+        "runs in docs/experiments.md > 4., evaluate in 10.",
     ),
-    "docs/policy.md > 8. DAgger rounds (`build-dataset --dagger-policy`)": Entry(
+    "docs/experiments.md > 8. DAgger rounds (`build-dataset --dagger-policy`)": Entry(
         subs=(
             ("--episodes 60 --max-steps 1000 --workers 2", "--episodes 1 --max-steps 16 --workers 1"),
             ("--steps=3000 --batch_size=32 --num_workers=1", TRAIN),
@@ -300,7 +299,7 @@ TABLE: dict[str, Entry] = {
         fixtures=(("outputs/ship/dataset", "dataset"),),
         expect=("outputs/dagger/train/checkpoints/last",),
     ),
-    "docs/policy.md > 10. Expert labels next to walls": Entry(
+    "docs/experiments.md > 10. Expert labels next to walls": Entry(
         subs=(
             EVAL_20,
             ("--protocol paper|reference", "--protocol paper"),
@@ -310,11 +309,11 @@ TABLE: dict[str, Entry] = {
         env=(("T015", "@matt_diff"),),
         expect=("outputs/fix/eval/t015_paper/results.md",),
     ),
-    "docs/policy.md > 11. Safe-sampling settings, chosen on held-out plans": Entry(
+    "docs/experiments.md > 11. Safe-sampling settings, chosen on held-out plans": Entry(
         subs=(EVAL_6, ("--workers 2", "--workers 1")),
         env=(("T03", "@matt_diff"),),
         run=False,
-        why=f"{SHORT} evaluate with tagged variants runs in docs/policy.md > 10.",
+        why=f"{SHORT} evaluate with tagged variants runs in docs/experiments.md > 10.",
     ),
     "docs/scaling.md > Recipe: N machines, the Hub as meeting point": Entry(
         run=False,

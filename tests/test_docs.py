@@ -22,7 +22,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 DOCS = ROOT / "docs"
-README_MAX_LINES = 250
+README_MAX_LINES = 150
 
 # The pages the documentation is split into (one per topic).
 TOPIC_PAGES = (
@@ -31,6 +31,7 @@ TOPIC_PAGES = (
     "experts.md",
     "dataset.md",
     "policy.md",
+    "experiments.md",
     "baselines.md",
     "evaluation.md",
     "benchmarks.md",
