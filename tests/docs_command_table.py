@@ -71,12 +71,12 @@ TABLE: dict[str, Entry] = {
         subs=(("--runs 3", "--runs 1 --bc-steps 2"), ("--dqn-steps 1500", "--dqn-steps 8")),
     ),
     "docs/benchmarks.md > Env": Entry(subs=(("--steps 1000 --repeats 5", "--steps 4 --repeats 1"),)),
-    "docs/benchmarks.md > Legacy experts (RRT*, fixed margin)": Entry(
+    "docs/experiments.md > Legacy experts (RRT*, fixed margin)": Entry(
         subs=(("--episodes 20", "--episodes 1 --steps 4"), ("--episodes 5", "--episodes 1 --steps 4")),
         run=False,
         why=f"{SHORT} perf experts runs with both backends in docs/experts.md and docs/floor_plans.md",
     ),
-    "docs/benchmarks.md > Inference and training, 2026-12-14 (the old cpu sizes)": Entry(
+    "docs/experiments.md > Inference and training, 2026-12-14 (the old cpu sizes)": Entry(
         subs=(
             ("episodes=3, max_steps=300", "episodes=1, max_steps=16"),
             ("--repeats 7", "--repeats 1"),
@@ -114,7 +114,7 @@ TABLE: dict[str, Entry] = {
     "docs/benchmarks.md > Cost of the metrics": Entry(
         subs=(("number=20000", "number=20"), ("/20000", "/20"))
     ),
-    "docs/benchmarks.md > The codebase reshaping: old and new code in one run": Entry(
+    "docs/experiments.md > The codebase reshaping: old and new code in one run": Entry(
         run=False, why="benchmarks two whole checkouts in fresh processes, 7 runs each (minutes)"
     ),
     "docs/dataset.md > Commands": Entry(
