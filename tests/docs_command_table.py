@@ -315,6 +315,11 @@ TABLE: dict[str, Entry] = {
         run=False,
         why=f"{SHORT} evaluate with tagged variants runs in docs/experiments.md > 10.",
     ),
+    "docs/experiments.md > Information gap: the commands": Entry(
+        run=False,
+        why=f"{SHORT} info-gap and plot-explored run in docs/evaluation.md > What the policy cannot see, "
+        "evaluate with the experts in docs/evaluation.md > Commands",
+    ),
     "docs/scaling.md > Recipe: N machines, the Hub as meeting point": Entry(
         run=False,
         why="runs machine by machine, with the Hub as a local folder, in test_scaling_recipe_as_documented",
