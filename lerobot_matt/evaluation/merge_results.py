@@ -75,8 +75,18 @@ def merge_runs(run_dirs: Sequence[Path], out_dir: Path) -> EvaluationOutput:
         "plot_episode": first["plot_episode"],
         "workers": sum(int(run.meta["workers"]) for _, run in runs),
         "wall_s": sum(float(run.meta["wall_s"]) for _, run in runs),
+        # One entry when every run ran on the same kernels and torch; None for a mix (see merged_from).
+        "compute": first.get("compute")
+        if all(r.meta.get("compute") == first.get("compute") for _, r in runs)
+        else None,
         "merged_from": [
-            {"dir": str(d), "seeds": list(run.meta["seeds"]), "wall_s": run.meta["wall_s"]} for d, run in runs
+            {
+                "dir": str(d),
+                "seeds": list(run.meta["seeds"]),
+                "wall_s": run.meta["wall_s"],
+                "compute": run.meta.get("compute"),  # absent in runs of versions before the record
+            }
+            for d, run in runs
         ],
     }
     summaries, files = write_report(Path(out_dir), runs[0][1].methods, results, meta)

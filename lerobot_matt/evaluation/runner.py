@@ -7,6 +7,7 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import os
+import platform
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -201,11 +202,24 @@ def evaluate(cfg: EvaluateConfig) -> EvaluationOutput:
         "plot_episode": cfg.plot_episode,
         "workers": workers,
         "wall_s": time.perf_counter() - start,
+        "compute": compute_meta(),
     }
     summaries, files = write_report(cfg.out_dir, [s.label for s in cfg.methods], results, meta)
     return EvaluationOutput(
         summaries=summaries, episodes=results, files=files, wall_s=time.perf_counter() - start
     )
+
+
+def compute_meta() -> dict[str, str]:
+    """What ran the policies: a closed loop amplifies float rounding, so the same command gives other
+    figures under another ATen kernel set (``ATEN_CPU_CAPABILITY``) or torch (docs/evaluation.md)."""
+    import torch
+
+    return {
+        "aten_cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "torch": torch.__version__,
+        "machine": platform.machine(),
+    }
 
 
 def _method_meta(spec: MethodSpec) -> dict[str, Any]:

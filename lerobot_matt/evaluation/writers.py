@@ -65,7 +65,8 @@ def markdown_report(summaries: Sequence[MethodSummary], meta: Mapping[str, Any])
         "",
         f"map `{meta['map']}` · protocol `{meta['protocol']}` · {meta['n_episodes']} episodes "
         f"(seeds {meta['seeds_text']}) · {meta['max_steps']} steps + the spawn state"
-        + (f" · sampling seed {meta['sampling_seed']}" if meta.get("sampling_seed") else ""),
+        + (f" · sampling seed {meta['sampling_seed']}" if meta.get("sampling_seed") else "")
+        + (f" · ATen kernels `{meta['compute']['aten_cpu_capability']}`" if meta.get("compute") else ""),
         "",
         "## The paper's Table (reference aggregation)",
         "",

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from PIL import Image
 
 from lerobot_matt.evaluation.config import EvaluateConfig, parse_methods
@@ -76,6 +77,10 @@ def test_evaluate_tiny_map_end_to_end(make_tiny_map: Callable[[int], Path], tmp_
     assert isinstance(methods, list) and methods[0]["n_episodes"] == 2
     md = (tmp_path / "eval" / "results.md").read_text()
     assert "| frontier |" in md and "never_detect" in md
+    # The kernel set is part of what a closed-loop figure depends on: recorded and shown.
+    capability = torch.backends.cpu.get_cpu_capability()
+    assert payload["meta"]["compute"]["aten_cpu_capability"] == capability
+    assert f"ATen kernels `{capability}`" in md.splitlines()[2]
 
 
 @pytest.mark.slow
