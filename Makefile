@@ -80,7 +80,8 @@ reproduce: $(STAMP)
 		--out $(OUT)/eval_$$p || exit 1; done
 
 # The shipped model pretrained/matt_diff_cpu (docs/policy.md): recovery data on procedural plans only
-# (evaluation_map.png stays out of distribution), the cpu preset, the figures its slow test re-checks.
+# (evaluation_map.png stays out of distribution), the cpu preset, the figures its slow test re-checks,
+# and its Hub card (README.md) from its own evaluation on the paper's episodes (needs MAPS).
 # The shipped weights were trained on this recipe's data before the experts' near-wall label fix; the
 # model this target trains now is the "fixed labels" model of docs/policy.md section 10 (within noise).
 SHIP ?= outputs/ship
@@ -99,4 +100,7 @@ ship: $(STAMP)
 		--train-log $(SHIP)/train_matt_diff.log --log-freq 100 --out $(SHIP)/val_main
 	rm -rf pretrained/matt_diff_cpu && mkdir -p pretrained
 	cp -r $(SHIP)/train/matt_diff/checkpoints/last/pretrained_model pretrained/matt_diff_cpu
-	$(BIN)/python -m lerobot_matt.pretrained pretrained/matt_diff_cpu
+	$(BIN)/lerobot-matt evaluate --map $(MAPS)/evaluation_map.png --seeds $(EVAL_SEEDS) --max-steps $(EVAL_STEPS) \
+		--protocol reference --methods matt_diff_safe=pretrained/matt_diff_cpu,matt_diff=pretrained/matt_diff_cpu,frontier,stationary \
+		--workers 2 --out $(SHIP)/eval_card
+	$(BIN)/python -m lerobot_matt.pretrained pretrained/matt_diff_cpu --results $(SHIP)/eval_card/results.json

@@ -11,7 +11,13 @@ collision and no freeze (safe sampling's guarantee) and the aggregate figures wi
 measured, not guessed: the episodes are run under every ATen kernel set this CPU offers
 (``ATEN_CPU_CAPABILITY``) and several sampling seeds, and the band is their mean ± 4 std.
 
-    python -m lerobot_matt.pretrained [MODEL_DIR]     # rewrites MODEL_DIR/figures.json (a few minutes)
+``README.md`` is the model's Hub card (``lerobot_matt.model_card``), made from the folder's files and
+``eval_results.json``: the ``results.json`` of the model's ``lerobot-matt evaluate`` run on the paper's
+evaluation episodes, which ``--results`` copies in once its recorded weights and config are the model's.
+A retrained model (``make ship``) therefore needs its own evaluation first; the error says which.
+
+    python -m lerobot_matt.pretrained [MODEL_DIR] [--results RESULTS_JSON]   # README.md, then figures.json
+    python -m lerobot_matt.pretrained [MODEL_DIR] --card-only                  # README.md only (a second)
 """
 
 from __future__ import annotations
@@ -180,13 +186,29 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--episodes-only", action="store_true", help="one run, to OUT/episodes.json")
     parser.add_argument("--sampling-seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
+    parser.add_argument(
+        "--results",
+        type=Path,
+        default=None,
+        help="the lerobot-matt evaluate results.json of this model for its card, copied to "
+        "MODEL/eval_results.json (default: the one already there)",
+    )
+    parser.add_argument("--card-only", action="store_true", help="write README.md only, not figures.json")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     if args.episodes_only:
         episodes = figure_episodes(args.model, args.out / "eval", args.sampling_seed)
         (args.out / "episodes.json").write_text(json.dumps(episodes, indent=1) + "\n")
         return
-    print(write_figures(args.model, args.out, workers=args.workers))
+    from lerobot_matt.model_card import ModelCardError, write_card
+
+    # The card first: a missing or stale evaluation fails in a second, the figures take minutes.
+    try:
+        print(write_card(args.model, args.results))
+    except ModelCardError as exc:
+        raise SystemExit(f"python -m lerobot_matt.pretrained: {exc}") from None
+    if not args.card_only:
+        print(write_figures(args.model, args.out, workers=args.workers))
 
 
 if __name__ == "__main__":

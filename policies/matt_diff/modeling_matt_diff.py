@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 from collections import deque
 from pathlib import Path
+from typing import Any
 
 import torch
 from einops import rearrange, repeat
@@ -350,3 +351,12 @@ class MattDiffPolicy(DiffusionPolicy):
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, None]:
         """Training loss (epsilon / sample MSE from LeRobot's diffusion) for a batch of windows."""
         return self.diffusion.compute_loss(batch), None
+
+    def push_to_hub(self, repo_id: str, *, model_dir: str | Path | None = None, **kwargs: Any) -> str:
+        """Publish the exported folder of this model with its own model card (``lerobot_matt.model_card``:
+        evaluation results, training recipe, limitations), not LeRobot's upload of weights and config
+        alone. ``model_dir`` (default ``config.pretrained_path``, which ``--policy.path`` sets) is the
+        folder the policy was loaded from; the other arguments are LeRobot's ``push_to_hub``'s."""
+        from lerobot_matt.model_card import push_model
+
+        return push_model(self, repo_id, model_dir=model_dir or self.config.pretrained_path, **kwargs)
