@@ -66,7 +66,7 @@ class MattDiffConfig(MattEncoderFields, VersionedConfig, DiffusionConfig):
     # shipped model on held-out plans; the paper preset keeps 1). Beyond the paper.
     sample_temperature: float = 0.15
     # The temperature of safe sampling's candidate draws: one draw that is executed as it comes wants to
-    # stay near the densest mode, candidates to choose among want spread (docs/experiments.md sections 9 and 11).
+    # stay near the densest mode, candidates to choose among want spread (docs/experiments.md, 9 and 11).
     safe_sample_temperature: float = 1.0
 
     # The ego maps of only the latest map_obs_steps observation steps are encoded (None = all T_o, the
