@@ -25,18 +25,12 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy -p lerobot_matt
 
-# Parallel over the cores (pytest-xdist, longest tests dealt out first: tests/conftest.py); beside it,
-# the closed-loop tests once more under ATen's portable kernels (a closed loop amplifies float rounding,
-# so a property they check must hold on any CPU), in the time the main run's workers wait on subprocesses.
-# Its output follows the main run's; the target fails if either run fails.
-CLOSED_LOOP_LOG := .pytest_closed_loop_default.log
+# Parallel over the cores (pytest-xdist, work stealing: measured faster here than longest-first `load`
+# scheduling or a second pass beside the first); then the closed-loop tests once more under ATen's
+# portable kernels: a closed loop amplifies float rounding, so a property they check must hold on any CPU.
 test: lint typecheck
-	@ATEN_CPU_CAPABILITY=default $(BIN)/python -m pytest -q -p no:cacheprovider -m closed_loop \
-		> $(CLOSED_LOOP_LOG) 2>&1 & second=$$!; \
-	$(BIN)/python -m pytest -q -n auto --dist load; main=$$?; \
-	wait $$second; closed=$$?; \
-	echo "--- closed-loop tests under ATEN_CPU_CAPABILITY=default ---"; cat $(CLOSED_LOOP_LOG); \
-	test $$main -eq 0 && test $$closed -eq 0
+	$(BIN)/python -m pytest -q -n auto --dist worksteal
+	ATEN_CPU_CAPABILITY=default $(BIN)/python -m pytest -q -n auto --dist worksteal -m closed_loop
 
 demo: $(STAMP)
 	$(BIN)/python -m lerobot_matt.demo

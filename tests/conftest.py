@@ -19,16 +19,6 @@ except ImportError:  # the world-model tests do not need torch
     pass
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Closed-loop and slow tests first: xdist's load scheduler then deals them out round-robin, so no
-    long run is left for one worker at the end (longest-first scheduling)."""
-
-    def rank(item: pytest.Item) -> int:
-        return 0 if item.get_closest_marker("closed_loop") else 1 if item.get_closest_marker("slow") else 2
-
-    items.sort(key=rank)  # stable: file order within each rank
-
-
 @pytest.fixture
 def build_tiny_dataset(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[..., Path]:
     """``build(repo_id, **BuildConfig fields) -> root``: a small dataset under ``tmp_path / "ds"``.
